@@ -101,8 +101,8 @@ def errors(r, ref):
     for k in ["retrieval_time_s", "slack_time_s"]:
         if ref.get(k) is not None or r.get(k) is not None:
             e["time"] = rel(r.get(k), ref.get(k))
-    e["impulse"] = 0.0 if ref["total_impulse_ns"] == 0 and abs(r["total_impulse_ns"]) < 1e-9 else rel(
-        r["total_impulse_ns"], ref["total_impulse_ns"]
+    e["impulse"] = 0.0 if ref["total_impulse_n_s"] == 0 and abs(r["total_impulse_n_s"]) < 1e-9 else rel(
+        r["total_impulse_n_s"], ref["total_impulse_n_s"]
     )
     e["max"] = max(e.values())
     return e
@@ -194,7 +194,7 @@ def main():
         P(f"## {preset}\n")
         rt = ref.get("retrieval_time_s") or ref.get("slack_time_s")
         P(f"Reference: tether dop853 rtol 1e-12, atol 1e-14: {ref['outcome']} at {rt:.6f} s, "
-          f"total impulse {ref['total_impulse_ns']:.4f} N s, {ref['rhs_evals']} RHS evaluations.\n")
+          f"total impulse {ref['total_impulse_n_s']:.4f} N s, {ref['rhs_evals']} RHS evaluations.\n")
         P("| implementation | rtol | atol | time per retrieval | steps | RHS evals | ns per RHS | err time | err impulse |")
         P("|---|---|---|---|---|---|---|---|---|")
         for r in rows:

@@ -112,7 +112,7 @@ fn slow_thrust_case_completes_without_slack() {
     // results/paper/README.md), so it is held only to 10 % of the paper here.
     within(
         "impulse vs paper",
-        s.total_impulse_ns,
+        s.total_impulse_n_s,
         paper::IMPULSE_NS,
         paper::TOL,
     );
@@ -126,7 +126,7 @@ fn slow_thrust_case_completes_without_slack() {
     within("retrieval time vs ours", t, ours::RETRIEVAL_S, 2e-3);
     within(
         "impulse vs ours",
-        s.total_impulse_ns,
+        s.total_impulse_n_s,
         ours::IMPULSE_NS,
         5e-3,
     );
@@ -142,7 +142,7 @@ fn slow_thrust_case_completes_without_slack() {
     );
     // The axial thruster carries the terminal phase (2 N from the switch to the end).
     let t_ax = s.first_fire_axial_s.unwrap();
-    assert!((s.impulse_axial_ns - 2.0 * (t - t_ax)).abs() < 1.0);
+    assert!((s.impulse_axial_n_s - 2.0 * (t - t_ax)).abs() < 1.0);
 }
 
 #[test]
@@ -153,13 +153,13 @@ fn fast_thrust_case_completes_without_slack() {
     assert!(s.min_tension_n > 0.0, "min tension {}", s.min_tension_n);
     within(
         "fast impulse vs paper",
-        s.total_impulse_ns,
+        s.total_impulse_n_s,
         paper::IMPULSE_FAST_NS,
         paper::TOL,
     );
     within(
         "fast impulse vs ours",
-        s.total_impulse_ns,
+        s.total_impulse_n_s,
         ours::IMPULSE_FAST_NS,
         5e-3,
     );

@@ -25,7 +25,7 @@ fn conservative(alpha0: f64, beta0: f64, t_end: f64) -> Params {
 fn omega(p: &Params) -> f64 {
     // Circular orbit rate from μ and R, computed here independently of the model.
     let r = p.orbit.earth_radius_m + p.orbit.altitude_m;
-    (p.orbit.mu_m3ps2 / r.powi(3)).sqrt()
+    (p.orbit.mu_m3_per_s2 / r.powi(3)).sqrt()
 }
 
 fn run(p: &Params, dt: f64) -> Trajectory {
@@ -111,12 +111,12 @@ fn first_longitudinal_mode_frequency() {
     for nu in [1usize, 3] {
         let mut p = conservative(0.0, 0.0, 1500.0);
         p.tether.modes = nu;
-        p.tether.damping_pas = 0.0;
+        p.tether.damping_pa_s = 0.0;
         p.initial.modes = InitialModes::Zero;
         let tr = run(&p, 0.5);
         let area = std::f64::consts::PI * p.tether.diameter_m.powi(2) / 4.0;
         let ea = p.tether.elastic_modulus_pa * area;
-        let rho = p.tether.linear_density_kgpm;
+        let rho = p.tether.linear_density_kg_per_m;
         let l = p.tether.length_m;
         let g1 = first_gamma(rho * l / p.satellite.mass_kg);
         let expected = 2.0 * std::f64::consts::PI / (g1 / l * (ea / rho).sqrt());
@@ -136,8 +136,8 @@ fn jacobi_integral_is_conserved_over_ten_orbits() {
     for gravity in [GravityModel::Gradient] {
         let mut p = conservative(-0.2, 0.15, 0.0);
         p.environment.gravity = gravity;
-        p.tether.damping_pas = 0.0;
-        p.initial.alpha_rate_radps = 2e-4;
+        p.tether.damping_pa_s = 0.0;
+        p.initial.alpha_rate_rad_per_s = 2e-4;
         p.initial.modes = InitialModes::Zero; // also exercise the longitudinal modes
         let model = Model::new(&p);
         let n = model.dim();
@@ -178,7 +178,7 @@ fn jacobi_integral_detects_damping() {
     // The conserved quantity is not conserved when the Kelvin–Voigt damping is on and the modes
     // ring: guards against a Jacobi function that is constant for the wrong reason.
     let mut p = conservative(-0.2, 0.15, 0.0);
-    p.tether.damping_pas = 4.8e11;
+    p.tether.damping_pa_s = 4.8e11;
     p.initial.modes = InitialModes::Zero;
     let model = Model::new(&p);
     let n = model.dim();
@@ -210,13 +210,13 @@ fn quasi_steady_in_plane_angle_of_a_slow_retrieval() {
     // averaged over whole libration periods to remove the residual libration.
     let mut p = Params::paper_tension_only();
     p.environment.density_scale = 0.0;
-    p.tether.linear_density_kgpm = 1e-5;
-    p.control.retrieval_rate_ps = 3e-5;
+    p.tether.linear_density_kg_per_m = 1e-5;
+    p.control.retrieval_rate_per_s = 3e-5;
     p.initial.beta_rad = 0.0;
-    p.initial.beta_rate_radps = 0.0;
+    p.initial.beta_rate_rad_per_s = 0.0;
     let w = omega(&p);
     // Start near the predicted angle to keep the residual libration small.
-    p.initial.alpha_rad = 0.5 * (-(4.0 / 3.0) * p.control.retrieval_rate_ps / w).asin();
+    p.initial.alpha_rad = 0.5 * (-(4.0 / 3.0) * p.control.retrieval_rate_per_s / w).asin();
     p.control.gain_alpha = 0.0;
     p.control.gain_alpha_rate = 0.0;
     p.control.gain_beta = 0.0;
@@ -225,7 +225,7 @@ fn quasi_steady_in_plane_angle_of_a_slow_retrieval() {
     let tr = run(&p, 10.0);
     let t = tr.column("t_s").unwrap();
     let l = tr.column("length_m").unwrap();
-    let ld = tr.column("length_rate_mps").unwrap();
+    let ld = tr.column("length_rate_m_per_s").unwrap();
     let a = tr.column("alpha_rad").unwrap();
     let period = 2.0 * std::f64::consts::PI / (3f64.sqrt() * w);
     let t0 = 10_000.0;
@@ -251,7 +251,7 @@ fn quasi_steady_in_plane_angle_of_a_slow_retrieval() {
 fn headline(p: &Params) -> (f64, f64, Outcome) {
     let (s, _) = simulate(p, &RunOptions::default()).unwrap();
     let t = s.retrieval_time_s.or(s.slack_time_s).unwrap_or(f64::NAN);
-    (t, s.total_impulse_ns, s.outcome)
+    (t, s.total_impulse_n_s, s.outcome)
 }
 
 #[test]

@@ -224,17 +224,17 @@ class Model:
         te, sat, orb, drum = P["tether"], P["satellite"], P["orbit"], P["drum"]
         self.nu = nu = int(te["modes"])
         self.m = m = sat["mass_kg"]
-        self.rho = rho = te["linear_density_kgpm"]
+        self.rho = rho = te["linear_density_kg_per_m"]
         self.L = L = te["length_m"]
         area = math.pi * te["diameter_m"] ** 2 / 4.0
         self.R = orb["earth_radius_m"] + orb["altitude_m"]
-        self.om = math.sqrt(orb["mu_m3ps2"] / self.R**3)
+        self.om = math.sqrt(orb["mu_m3_per_s2"] / self.R**3)
         self.gamma = gam = modal_roots(rho * L / m, nu)
         self.g = gam / L
         self.sin1 = np.sin(gam)
         self.cos1 = np.cos(gam)
         self.locked = bool(drum["locked"])
-        self.m_total = m + rho * L + drum["inertia_kgm2"] / drum["radius_m"] ** 2
+        self.m_total = m + rho * L + drum["inertia_kg_m2"] / drum["radius_m"] ** 2
         M = np.zeros((nu + 1, nu + 1))
         M[0, 0] = self.m_total
         for i in range(nu):
@@ -243,7 +243,7 @@ class Model:
             for j in range(nu):
                 M[i + 1, j + 1] = m * self.sin1[i] * self.sin1[j] + rho * sin_sin(gam[i], gam[j], L)
         self.ea = te["elastic_modulus_pa"] * area
-        self.fa = te["damping_pas"] * area
+        self.fa = te["damping_pa_s"] * area
         K = np.array(
             [[self.ea * gam[i] * gam[j] / L**2 * cos_cos(gam[i], gam[j], L) for j in range(nu)] for i in range(nu)]
         )
@@ -328,7 +328,7 @@ class Model:
             orb = P["orbit"]
             r = self.R
             swt = math.sin(om * t + orb["phase_rad"])
-            big_om = orb["earth_rate_radps"]
+            big_om = orb["earth_rate_rad_per_s"]
             w3 = om * r * sa * cb - big_om * r * sb * swt
             vperp2 = (
                 (om * r) ** 2 * (1.0 - sa * sa * cb * cb)
@@ -367,17 +367,17 @@ class Model:
 
         # Torque law (28)-(29); terminal phase below.
         c = P["control"]
-        if axial is not None and c["final_reel_rate_mps"] > 0.0:
+        if axial is not None and c["final_reel_rate_m_per_s"] > 0.0:
             t0, l0 = axial
-            lc = l0 - c["final_reel_rate_mps"] * (t - t0)
-            lc_dot = -c["final_reel_rate_mps"]
+            lc = l0 - c["final_reel_rate_m_per_s"] * (t - t0)
+            lc_dot = -c["final_reel_rate_m_per_s"]
         else:
-            lc = P["initial"]["length_m"] * math.exp(-c["retrieval_rate_ps"] * t)
+            lc = P["initial"]["length_m"] * math.exp(-c["retrieval_rate_per_s"] * t)
             lc_dot = 0.0
         # Terminal reel-speed servo (docs/model.md §4): du1/dt = k_v(-v_f - u1), tau fed forward.
-        rate_servo = axial is not None and c["final_reel_rate_mps"] > 0.0 and c["final_rate_gain_ps"] > 0.0
+        rate_servo = axial is not None and c["final_reel_rate_m_per_s"] > 0.0 and c["final_rate_gain_per_s"] > 0.0
         if rate_servo:
-            accel_cmd = c["final_rate_gain_ps"] * (-c["final_reel_rate_mps"] - u1)
+            accel_cmd = c["final_rate_gain_per_s"] * (-c["final_reel_rate_m_per_s"] - u1)
         else:
             accel_cmd = (
                 4.0 * om2 * (lc - l)
@@ -441,9 +441,9 @@ class Model:
         y[0] = ini["length_m"]
         y[nu + 1] = ini["alpha_rad"]
         y[nu + 2] = ini["beta_rad"]
-        y[nu + 3] = 0.0 if self.locked else ini["length_rate_mps"]
-        y[2 * nu + 4] = ini["alpha_rate_radps"]
-        y[2 * nu + 5] = ini["beta_rate_radps"]
+        y[nu + 3] = 0.0 if self.locked else ini["length_rate_m_per_s"]
+        y[2 * nu + 4] = ini["alpha_rate_rad_per_s"]
+        y[2 * nu + 5] = ini["beta_rate_rad_per_s"]
         if ini["modes"] == "static":
             Kinv = np.linalg.inv(self.K)
             for _ in range(20):
@@ -586,10 +586,10 @@ class Run:
                 self.lat[2] = (t, y[0])
         res["end_time_s"] = t
         res["final_length_m"] = y[0]
-        res["impulse_inplane_ns"] = y[2 * nu + 6]
-        res["impulse_outofplane_ns"] = y[2 * nu + 7]
-        res["impulse_axial_ns"] = y[2 * nu + 8]
-        res["total_impulse_ns"] = y[2 * nu + 6] + y[2 * nu + 7] + y[2 * nu + 8]
+        res["impulse_inplane_n_s"] = y[2 * nu + 6]
+        res["impulse_outofplane_n_s"] = y[2 * nu + 7]
+        res["impulse_axial_n_s"] = y[2 * nu + 8]
+        res["total_impulse_n_s"] = y[2 * nu + 6] + y[2 * nu + 7] + y[2 * nu + 8]
         res["rhs_evals"] = self.nfev_total
         return res
 

@@ -57,6 +57,6 @@ def test_same_outcome_and_times(pair):
 
 def test_same_impulse(pair):
     name, ref, peer = pair
-    a, b = ref["total_impulse_ns"], peer["total_impulse_ns"]
+    a, b = ref["total_impulse_n_s"], peer["total_impulse_n_s"]
     # Tension-only has no impulse at all: both exactly 0.
     assert close(a, b, abs_floor=1e-9), f"{name} impulse: tether {a} vs scipy {b}"

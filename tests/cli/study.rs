@@ -184,7 +184,7 @@ fn rows_identical_across_threads_and_shards() {
         "slack",
         "slack_time_s",
         "retrieval_time_s",
-        "total_impulse_ns",
+        "total_impulse_n_s",
         "first_fire_axial_s",
         "steps",
         "rhs_evals",
@@ -590,7 +590,7 @@ fn summarize_gives_wilson_interval_of_a_known_count() {
     let hi = g["slack"]["wilson95"][1].as_f64().unwrap();
     assert!((hi - z * z / (20.0 + z * z)).abs() < 1e-12, "{hi}");
     assert!(g["retrieval_time_s"].is_null());
-    assert_eq!(g["total_impulse_ns"]["n"], 20);
+    assert_eq!(g["total_impulse_n_s"]["n"], 20);
     let text_out = run_ok(&["study", "summarize", s(&out)]);
     assert!(
         text_out.contains("P(slack)") && text_out.contains("0 of 20"),

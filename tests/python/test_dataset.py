@@ -60,8 +60,8 @@ INPUTS = {
 }
 OUTPUTS = [
     "outcome", "slack", "slack_time_s", "slack_length_m", "retrieval_time_s", "end_time_s",
-    "final_length_m", "total_impulse_ns", "impulse_inplane_ns", "impulse_outofplane_ns",
-    "impulse_axial_ns", "min_tension_n", "max_abs_alpha_rad", "max_abs_beta_rad",
+    "final_length_m", "total_impulse_n_s", "impulse_inplane_n_s", "impulse_outofplane_n_s",
+    "impulse_axial_n_s", "min_tension_n", "max_abs_alpha_rad", "max_abs_beta_rad",
     "first_fire_inplane_s", "first_fire_outofplane_s", "first_fire_axial_s", "axial_on_length_m",
     "steps", "rejected_steps", "rhs_evals", "error",
 ]
@@ -150,9 +150,9 @@ def test_duckdb_reads_cases_as_one_dataset(dataset):
     cols = [r[0] for r in con.execute("describe select * from read_parquet(?)", [glob]).fetchall()]
     assert cols[3 + len(INPUTS):] == OUTPUTS
     # The three readers agree on the values.
-    s_duck = con.execute("select sum(total_impulse_ns) from read_parquet(?)", [glob]).fetchone()[0]
-    s_pl = pl.scan_parquet(glob).select(pl.col("total_impulse_ns").sum()).collect().item()
-    s_pa = sum(r["total_impulse_ns"] or 0.0 for r in ref)
+    s_duck = con.execute("select sum(total_impulse_n_s) from read_parquet(?)", [glob]).fetchone()[0]
+    s_pl = pl.scan_parquet(glob).select(pl.col("total_impulse_n_s").sum()).collect().item()
+    s_pa = sum(r["total_impulse_n_s"] or 0.0 for r in ref)
     assert s_duck == pytest.approx(s_pa, rel=1e-12) and s_pl == pytest.approx(s_pa, rel=1e-12)
 
 

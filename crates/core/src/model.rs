@@ -107,16 +107,16 @@ impl Model {
         let p = params;
         let nu = p.tether.modes;
         let m = p.satellite.mass_kg;
-        let rho = p.tether.linear_density_kgpm;
+        let rho = p.tether.linear_density_kg_per_m;
         let len = p.tether.length_m;
         let area = std::f64::consts::PI * p.tether.diameter_m.powi(2) / 4.0;
         let radius = p.orbit.earth_radius_m + p.orbit.altitude_m;
-        let omega = (p.orbit.mu_m3ps2 / radius.powi(3)).sqrt();
+        let omega = (p.orbit.mu_m3_per_s2 / radius.powi(3)).sqrt();
         let gamma = modal_roots(rho * len / m, nu);
         let g: Vec<f64> = gamma.iter().map(|&gi| gi / len).collect();
         let sin1: Vec<f64> = gamma.iter().map(|gi| gi.sin()).collect();
         let cos1: Vec<f64> = gamma.iter().map(|gi| gi.cos()).collect();
-        let m_total = m + rho * len + p.drum.inertia_kgm2 / p.drum.radius_m.powi(2);
+        let m_total = m + rho * len + p.drum.inertia_kg_m2 / p.drum.radius_m.powi(2);
         let n = nu + 1;
         let mut mass = vec![0.0; n * n];
         mass[0] = m_total;
@@ -130,7 +130,7 @@ impl Model {
             }
         }
         let ea = p.tether.elastic_modulus_pa * area;
-        let fa = p.tether.damping_pas * area;
+        let fa = p.tether.damping_pa_s * area;
         let mut stiffness = vec![0.0; nu * nu];
         for i in 0..nu {
             for j in 0..nu {
@@ -208,7 +208,7 @@ impl Model {
     /// Undamped natural frequencies of the longitudinal modes with the drum locked [rad/s]:
     /// ω_i = (γ_i/L)·√(EA/ρ).
     pub fn modal_frequencies(&self) -> Vec<f64> {
-        let c = (self.ea / self.params.tether.linear_density_kgpm).sqrt();
+        let c = (self.ea / self.params.tether.linear_density_kg_per_m).sqrt();
         self.g.iter().map(|gi| gi * c).collect()
     }
 
@@ -248,10 +248,10 @@ impl Model {
         y[nu + 3] = if p.drum.locked {
             0.0
         } else {
-            p.initial.length_rate_mps
+            p.initial.length_rate_m_per_s
         };
-        y[2 * nu + 4] = p.initial.alpha_rate_radps;
-        y[2 * nu + 5] = p.initial.beta_rate_radps;
+        y[2 * nu + 4] = p.initial.alpha_rate_rad_per_s;
+        y[2 * nu + 5] = p.initial.beta_rate_rad_per_s;
         if p.initial.modes == crate::params::InitialModes::Static {
             // Fixed point of K q = F_q(q) with all accelerations and modal rates zero: the
             // modal loads depend on q only through the tiny geometric terms, so it converges
@@ -347,7 +347,7 @@ impl Model {
         let p = &self.params;
         let nu = N;
         let m = p.satellite.mass_kg;
-        let rho = p.tether.linear_density_kgpm;
+        let rho = p.tether.linear_density_kg_per_m;
         let len = p.tether.length_m;
         let om = self.omega;
         let om2 = om * om;
@@ -451,7 +451,7 @@ impl Model {
             GravityModel::InverseSquare => {
                 // a3 in b components: (-sin α, cos α sin β, cos α cos β).
                 let a3 = [-sa, ca * sb, cc];
-                let mu = p.orbit.mu_m3ps2;
+                let mu = p.orbit.mu_m3_per_s2;
                 let rr = self.radius;
                 let geff = |yy: f64| -> [f64; 3] {
                     let r = [-rr * a3[0], -rr * a3[1], -rr * a3[2] + yy];
@@ -503,7 +503,7 @@ impl Model {
         if p.environment.density_scale > 0.0 {
             let r = self.radius;
             let swt = self.atm.sin_cos(om * t + p.orbit.phase_rad).0;
-            let big_om = p.orbit.earth_rate_radps;
+            let big_om = p.orbit.earth_rate_rad_per_s;
             let w3 = om * r * sa * cb - big_om * r * sb * swt;
             let vperp2 = (om * r).powi(2) * (1.0 - sa * sa * cb * cb)
                 + (big_om * r).powi(2) * cb * cb * swt * swt
@@ -562,22 +562,26 @@ impl Model {
         // --- Torque law (28)-(29); terminal constant-rate reel-in once the axial thruster is on.
         let c = &p.control;
         let (lc, lc_dot) = match latches.axial {
-            Some((t0, l0)) if c.final_reel_rate_mps > 0.0 => (
-                l0 - c.final_reel_rate_mps * (t - t0),
-                -c.final_reel_rate_mps,
+            Some((t0, l0)) if c.final_reel_rate_m_per_s > 0.0 => (
+                l0 - c.final_reel_rate_m_per_s * (t - t0),
+                -c.final_reel_rate_m_per_s,
             ),
-            _ => (p.initial.length_m * (-c.retrieval_rate_ps * t).exp(), 0.0),
+            _ => (
+                p.initial.length_m * (-c.retrieval_rate_per_s * t).exp(),
+                0.0,
+            ),
         };
         // The paper's law uses −4ω u₁ (no rate feed-forward); the terminal ramp adds ℓ̇_c so that
         // the commanded rate is tracked without a steady lag.
         //
-        // Terminal phase with `final_rate_gain_ps` > 0: the reel is servoed to the commanded
+        // Terminal phase with `final_rate_gain_per_s` > 0: the reel is servoed to the commanded
         // speed, u̇₁ = k_v(−v_f − u₁) plus τ feed-forward (docs/model.md §4); with k_v = 0 the ramp above is tracked
         // through the full law instead.
-        let rate_servo =
-            latches.axial.is_some() && c.final_reel_rate_mps > 0.0 && c.final_rate_gain_ps > 0.0;
+        let rate_servo = latches.axial.is_some()
+            && c.final_reel_rate_m_per_s > 0.0
+            && c.final_rate_gain_per_s > 0.0;
         let accel_cmd = if rate_servo {
-            c.final_rate_gain_ps * (-c.final_reel_rate_mps - u1)
+            c.final_rate_gain_per_s * (-c.final_reel_rate_m_per_s - u1)
         } else {
             4.0 * om2 * (lc - l) + 4.0 * om * (lc_dot - u1)
                 - lc * (c.gain_alpha_rate * om * ad
@@ -688,7 +692,7 @@ impl Model {
         let p = &self.params;
         let nu = self.nu;
         let m = p.satellite.mass_kg;
-        let rho = p.tether.linear_density_kgpm;
+        let rho = p.tether.linear_density_kg_per_m;
         let len = p.tether.length_m;
         let om = self.omega;
         let l = y[0];

@@ -74,9 +74,9 @@ pub struct Orbit {
     /// Earth equatorial radius [m]. WGS-84.
     pub earth_radius_m: f64,
     /// Earth gravitational parameter μ [m³/s²]. WGS-84 / EGM-96.
-    pub mu_m3ps2: f64,
+    pub mu_m3_per_s2: f64,
     /// Earth rotation rate Ω [rad/s] (sidereal). 0 turns the rotating-atmosphere term off.
-    pub earth_rate_radps: f64,
+    pub earth_rate_rad_per_s: f64,
     /// Orbit phase ωt at t = 0 [rad]: angle between the polar axis and E*D*.
     pub phase_rad: f64,
 }
@@ -100,13 +100,13 @@ pub struct Tether {
     /// Total tether length L, wound plus deployed [m]. Range (0, 1e6].
     pub length_m: f64,
     /// Linear density ρ [kg/m]. Range (0, 1].
-    pub linear_density_kgpm: f64,
+    pub linear_density_kg_per_m: f64,
     /// Diameter d [m]; cross-section A_T = πd²/4. Range (0, 0.1].
     pub diameter_m: f64,
     /// Young's modulus E [Pa] of the cross-section A_T. Range (0, 1e12].
     pub elastic_modulus_pa: f64,
     /// Kelvin–Voigt viscous coefficient F [Pa·s] (stress = E·strain + F·strain rate). Range [0, 1e13].
-    pub damping_pas: f64,
+    pub damping_pa_s: f64,
     /// Normal drag coefficient c_d of the tether [-]. Range [0, 5].
     pub drag_coefficient: f64,
     /// Number of longitudinal modes ν [-]. Range 1..=8.
@@ -120,7 +120,7 @@ pub struct Drum {
     /// Drum radius r [m]. Range (0, 10].
     pub radius_m: f64,
     /// Axial moment of inertia J [kg·m²]. Range [0, 1e4].
-    pub inertia_kgm2: f64,
+    pub inertia_kg_m2: f64,
     /// Drum locked: deployed length held (stationkeeping); the torque law is not used.
     pub locked: bool,
 }
@@ -130,7 +130,7 @@ pub struct Drum {
 #[serde(deny_unknown_fields)]
 pub struct Control {
     /// Retrieval rate ε of the commanded length ℓ_c = ℓ₀·exp(−εt) [1/s]. Range [0, 1e-2].
-    pub retrieval_rate_ps: f64,
+    pub retrieval_rate_per_s: f64,
     /// Gain on ω·α̇ in the angle feedback of Eq. (28) [-]. Printed as 1.
     pub gain_alpha_rate: f64,
     /// Gain on ω·β̇ in the angle feedback of Eq. (28) [-]. Printed as 1.
@@ -140,10 +140,10 @@ pub struct Control {
     /// Gain on ω²·β in the angle feedback of Eq. (28) [-]. Printed as 1.
     pub gain_beta: f64,
     /// Reel-in speed commanded once the axial thruster is on [m/s]. Range [0, 10]. 0 keeps Eq. (29).
-    pub final_reel_rate_mps: f64,
+    pub final_reel_rate_m_per_s: f64,
     /// Gain k_v of the terminal reel-speed servo u̇₁ = k_v(−v_f − u₁) [1/s]. Range [0, 1].
     /// 0 tracks a length ramp through the full torque law instead.
-    pub final_rate_gain_ps: f64,
+    pub final_rate_gain_per_s: f64,
 }
 
 /// Side and tether-aligned thrusters on the satellite, Eqs. (30)–(35).
@@ -177,15 +177,15 @@ pub struct Initial {
     /// Deployed unstretched length ℓ₀ = rθ(0) [m]; also ℓ_c(0). Range (completion length, tether length].
     pub length_m: f64,
     /// Reel rate u₁(0) = rθ̇ [m/s] (negative reels in). Range [−100, 100].
-    pub length_rate_mps: f64,
+    pub length_rate_m_per_s: f64,
     /// In-plane angle α(0) [rad]. Range (−π/2, π/2).
     pub alpha_rad: f64,
     /// Out-of-plane angle β(0) [rad]. Range (−π/2, π/2).
     pub beta_rad: f64,
     /// α̇(0) [rad/s]. Range [−0.1, 0.1].
-    pub alpha_rate_radps: f64,
+    pub alpha_rate_rad_per_s: f64,
     /// β̇(0) [rad/s]. Range [−0.1, 0.1].
-    pub beta_rate_radps: f64,
+    pub beta_rate_rad_per_s: f64,
     /// How the modal coordinates start.
     pub modes: InitialModes,
 }
@@ -328,8 +328,8 @@ impl Params {
             orbit: Orbit {
                 altitude_m: 233.0e3,
                 earth_radius_m: 6_378_137.0,
-                mu_m3ps2: 3.986_004_418e14,
-                earth_rate_radps: 7.292_115_9e-5,
+                mu_m3_per_s2: 3.986_004_418e14,
+                earth_rate_rad_per_s: 7.292_115_9e-5,
                 phase_rad: 0.0,
             },
             satellite: Satellite {
@@ -339,26 +339,26 @@ impl Params {
             },
             tether: Tether {
                 length_m: 100.0e3,
-                linear_density_kgpm: 4.5e-3,
+                linear_density_kg_per_m: 4.5e-3,
                 diameter_m: 2.0e-3,
                 elastic_modulus_pa: 4.8e10,
-                damping_pas: 4.8e10,
+                damping_pa_s: 4.8e10,
                 drag_coefficient: 2.2,
                 modes: 2,
             },
             drum: Drum {
                 radius_m: 0.3,
-                inertia_kgm2: 4.5,
+                inertia_kg_m2: 4.5,
                 locked: false,
             },
             control: Control {
-                retrieval_rate_ps: 1.27e-4,
+                retrieval_rate_per_s: 1.27e-4,
                 gain_alpha_rate: 1.0,
                 gain_beta_rate: 1.0,
                 gain_alpha: 1.0,
                 gain_beta: 1.0,
-                final_reel_rate_mps: 1.0,
-                final_rate_gain_ps: 0.01,
+                final_reel_rate_m_per_s: 1.0,
+                final_rate_gain_per_s: 0.01,
             },
             thrusters: Thrusters {
                 inplane: true,
@@ -373,11 +373,11 @@ impl Params {
             },
             initial: Initial {
                 length_m: 100.0e3,
-                length_rate_mps: 0.0,
+                length_rate_m_per_s: 0.0,
                 alpha_rad: -0.1,
                 beta_rad: 0.1,
-                alpha_rate_radps: 0.0,
-                beta_rate_radps: 0.0,
+                alpha_rate_rad_per_s: 0.0,
+                beta_rate_rad_per_s: 0.0,
                 modes: InitialModes::Static,
             },
             environment: Environment {
@@ -415,7 +415,7 @@ impl Params {
     /// Figs. 6–9: as [`Params::paper_thrust`] with ε = 2.00×10⁻⁴ s⁻¹.
     pub fn paper_fast() -> Self {
         let mut p = Self::paper_thrust();
-        p.control.retrieval_rate_ps = 2.0e-4;
+        p.control.retrieval_rate_per_s = 2.0e-4;
         p
     }
 
@@ -449,13 +449,13 @@ impl Params {
                 RangeKind::Closed(6.0e6, 7.0e6),
             ),
             (
-                "orbit.mu_m3ps2",
-                p.orbit.mu_m3ps2,
+                "orbit.mu_m3_per_s2",
+                p.orbit.mu_m3_per_s2,
                 RangeKind::Closed(3.0e14, 5.0e14),
             ),
             (
-                "orbit.earth_rate_radps",
-                p.orbit.earth_rate_radps,
+                "orbit.earth_rate_rad_per_s",
+                p.orbit.earth_rate_rad_per_s,
                 RangeKind::Closed(0.0, 1e-3),
             ),
             (
@@ -484,8 +484,8 @@ impl Params {
                 RangeKind::OpenClosed(0.0, 1e6),
             ),
             (
-                "tether.linear_density_kgpm",
-                p.tether.linear_density_kgpm,
+                "tether.linear_density_kg_per_m",
+                p.tether.linear_density_kg_per_m,
                 RangeKind::OpenClosed(0.0, 1.0),
             ),
             (
@@ -499,8 +499,8 @@ impl Params {
                 RangeKind::OpenClosed(0.0, 1e12),
             ),
             (
-                "tether.damping_pas",
-                p.tether.damping_pas,
+                "tether.damping_pa_s",
+                p.tether.damping_pa_s,
                 RangeKind::Closed(0.0, 1e13),
             ),
             (
@@ -514,13 +514,13 @@ impl Params {
                 RangeKind::OpenClosed(0.0, 10.0),
             ),
             (
-                "drum.inertia_kgm2",
-                p.drum.inertia_kgm2,
+                "drum.inertia_kg_m2",
+                p.drum.inertia_kg_m2,
                 RangeKind::Closed(0.0, 1e4),
             ),
             (
-                "control.retrieval_rate_ps",
-                p.control.retrieval_rate_ps,
+                "control.retrieval_rate_per_s",
+                p.control.retrieval_rate_per_s,
                 RangeKind::Closed(0.0, 1e-2),
             ),
             (
@@ -544,13 +544,13 @@ impl Params {
                 RangeKind::Closed(-100.0, 100.0),
             ),
             (
-                "control.final_reel_rate_mps",
-                p.control.final_reel_rate_mps,
+                "control.final_reel_rate_m_per_s",
+                p.control.final_reel_rate_m_per_s,
                 RangeKind::Closed(0.0, 10.0),
             ),
             (
-                "control.final_rate_gain_ps",
-                p.control.final_rate_gain_ps,
+                "control.final_rate_gain_per_s",
+                p.control.final_rate_gain_per_s,
                 RangeKind::Closed(0.0, 1.0),
             ),
             (
@@ -584,8 +584,8 @@ impl Params {
                 RangeKind::Closed(0.0, 1e4),
             ),
             (
-                "initial.length_rate_mps",
-                p.initial.length_rate_mps,
+                "initial.length_rate_m_per_s",
+                p.initial.length_rate_m_per_s,
                 RangeKind::Closed(-100.0, 100.0),
             ),
             (
@@ -599,13 +599,13 @@ impl Params {
                 RangeKind::Open(-FRAC_PI_2, FRAC_PI_2),
             ),
             (
-                "initial.alpha_rate_radps",
-                p.initial.alpha_rate_radps,
+                "initial.alpha_rate_rad_per_s",
+                p.initial.alpha_rate_rad_per_s,
                 RangeKind::Closed(-0.1, 0.1),
             ),
             (
-                "initial.beta_rate_radps",
-                p.initial.beta_rate_radps,
+                "initial.beta_rate_rad_per_s",
+                p.initial.beta_rate_rad_per_s,
                 RangeKind::Closed(-0.1, 0.1),
             ),
             (
@@ -720,29 +720,29 @@ macro_rules! docs {
 pub const PARAM_DOCS: &[ParamDoc] = docs! {
     "orbit.altitude_m", "m", "altitude of the drum centre D* (circular polar orbit), 150e3..2000e3", "chosen in 220e3..300e3 (TSS-1 flew at 296 km; a 100 km downward deployment to ~130 km puts the Shuttle near 230 km): 233 km gives the paper's stationkeeping angles -0.05 and 0.004 rad at 100 km (docs/model.md sec. 6)";
     "orbit.earth_radius_m", "m", "Earth equatorial radius", "WGS-84";
-    "orbit.mu_m3ps2", "m^3/s^2", "Earth gravitational parameter mu; omega = sqrt(mu/R^3)", "WGS-84";
-    "orbit.earth_rate_radps", "rad/s", "Earth rotation rate Omega, 0..1e-3 (0: non-rotating atmosphere)", "sidereal rate, IERS";
+    "orbit.mu_m3_per_s2", "m^3/s^2", "Earth gravitational parameter mu; omega = sqrt(mu/R^3)", "WGS-84";
+    "orbit.earth_rate_rad_per_s", "rad/s", "Earth rotation rate Omega, 0..1e-3 (0: non-rotating atmosphere)", "sidereal rate, IERS";
     "orbit.phase_rad", "rad", "orbit phase omega*t at t = 0 (0: over the pole)", "paper: angle polar axis to E*D* is omega*t";
     "satellite.mass_kg", "kg", "satellite mass m, (0, 1e5]", "paper Sec. II: 450-kg satellite";
     "satellite.drag_coefficient", "-", "satellite drag coefficient C_D, 0..5", "free-molecular sphere with diffuse reflection, 2.0..2.6 (Cook 1965); 2.2";
     "satellite.drag_area_m2", "m^2", "satellite drag area A_S, 0..100", "TSS satellite: 1.6 m sphere (pi*0.8^2); range 1.5..1.7 m";
     "tether.length_m", "m", "total tether length L (wound + deployed), (0, 1e6]", "paper: 100 km retrieval";
-    "tether.linear_density_kgpm", "kg/m", "tether linear density rho, (0, 1]", "2 mm solid Kevlar (1440 kg/m^3): 4.5 kg/km; range 3 (braided) .. 8.2 (TSS-1 conducting tether) kg/km";
+    "tether.linear_density_kg_per_m", "kg/m", "tether linear density rho, (0, 1]", "2 mm solid Kevlar (1440 kg/m^3): 4.5 kg/km; range 3 (braided) .. 8.2 (TSS-1 conducting tether) kg/km";
     "tether.diameter_m", "m", "tether diameter d (A_T = pi d^2/4), (0, 0.1]", "2 mm Kevlar tether; range 1.5..2.54 mm (TSS-1: 2.54 mm)";
     "tether.elastic_modulus_pa", "Pa", "Young's modulus E, (0, 1e12]", "EA = 1.5e5 N on 2 mm: braided Kevlar 29/49 (fibre 83/135 GPa) at 24..72 GPa effective";
-    "tether.damping_pas", "Pa*s", "Kelvin-Voigt coefficient F (stress = E*strain + F*strain rate), 0..1e13", "F/E = 1 s: about 2.5% damping of mode 1 (range 0.2..5 s, 0.5..12%)";
+    "tether.damping_pa_s", "Pa*s", "Kelvin-Voigt coefficient F (stress = E*strain + F*strain rate), 0..1e13", "F/E = 1 s: about 2.5% damping of mode 1 (range 0.2..5 s, 0.5..12%)";
     "tether.drag_coefficient", "-", "tether normal drag coefficient c_d, 0..5", "free-molecular cylinder with diffuse reflection, 2.0..2.6 (Cook 1965); 2.2";
     "tether.modes", "-", "number of longitudinal modes nu, 1..8", "convergence study in docs/model.md";
     "drum.radius_m", "m", "drum radius r, (0, 10]", "estimate (TSS-class reel); only J/r^2 enters the model";
-    "drum.inertia_kgm2", "kg*m^2", "drum axial inertia J, 0..1e4", "estimate: J/r^2 = 50 kg, range 0..200 kg (the wound tether is already in rho*L)";
+    "drum.inertia_kg_m2", "kg*m^2", "drum axial inertia J, 0..1e4", "estimate: J/r^2 = 50 kg, range 0..200 kg (the wound tether is already in rho*L)";
     "drum.locked", "", "true: deployed length held (stationkeeping), torque law unused", "false for retrieval";
-    "control.retrieval_rate_ps", "1/s", "retrieval rate epsilon of l_c = l0 exp(-eps t), 0..1e-2", "paper: 1.27 (Figs. 1-5), 2.00 (Figs. 6-9), read as 1e-4 1/s (NOTES.md)";
+    "control.retrieval_rate_per_s", "1/s", "retrieval rate epsilon of l_c = l0 exp(-eps t), 0..1e-2", "paper: 1.27 (Figs. 1-5), 2.00 (Figs. 6-9), read as 1e-4 1/s (NOTES.md)";
     "control.gain_alpha_rate", "-", "gain on omega*alpha_dot in Eq. (28), -100..100", "paper prints 1";
     "control.gain_beta_rate", "-", "gain on omega*beta_dot in Eq. (28), -100..100", "paper prints 1";
     "control.gain_alpha", "-", "gain on omega^2*alpha in Eq. (28), -100..100", "paper prints 1";
     "control.gain_beta", "-", "gain on omega^2*beta in Eq. (28), -100..100", "paper prints 1";
-    "control.final_reel_rate_mps", "m/s", "reel-in speed once the axial thruster is on, 0..10 (0: keep Eq. 29)", "paper: 1 m/s";
-    "control.final_rate_gain_ps", "1/s", "gain k_v of the terminal reel-speed servo du1/dt = k_v(-v_f - u1), 0..1 (0: track a length ramp with the full law)", "chosen: 100 s time constant with the axial thrust fed forward: 1 m/s within about 5 min while the force step at the switch stays small enough not to ring the tether modes (0.02 dips the tension to 0.8 N, 0.03 to 0.3 N); the paper does not say how it was commanded";
+    "control.final_reel_rate_m_per_s", "m/s", "reel-in speed once the axial thruster is on, 0..10 (0: keep Eq. 29)", "paper: 1 m/s";
+    "control.final_rate_gain_per_s", "1/s", "gain k_v of the terminal reel-speed servo du1/dt = k_v(-v_f - u1), 0..1 (0: track a length ramp with the full law)", "chosen: 100 s time constant with the axial thrust fed forward: 1 m/s within about 5 min while the force step at the switch stays small enough not to ring the tether modes (0.02 dips the tension to 0.8 N, 0.03 to 0.3 N); the paper does not say how it was commanded";
     "thrusters.inplane", "", "in-plane side thruster available", "paper";
     "thrusters.outofplane", "", "out-of-plane side thruster available", "paper";
     "thrusters.axial", "", "tether-aligned thruster available", "paper";
@@ -753,11 +753,11 @@ pub const PARAM_DOCS: &[ParamDoc] = docs! {
     "thrusters.axial_thrust_n", "N", "tether-aligned thrust once on, 0..1e3", "paper: 2 N";
     "thrusters.axial_tension_threshold_n", "N", "axial thruster latches on when the natural tension first falls below this, 0..1e4", "paper: 2 N";
     "initial.length_m", "m", "initial deployed length l0 (also l_c(0)), (completion length, tether length]", "paper: 100 km";
-    "initial.length_rate_mps", "m/s", "initial reel rate u1 (negative reels in), -100..100", "end of stationkeeping: 0";
+    "initial.length_rate_m_per_s", "m/s", "initial reel rate u1 (negative reels in), -100..100", "end of stationkeeping: 0";
     "initial.alpha_rad", "rad", "initial in-plane angle, (-pi/2, pi/2)", "paper: -0.1";
     "initial.beta_rad", "rad", "initial out-of-plane angle, (-pi/2, pi/2)", "paper: 0.1";
-    "initial.alpha_rate_radps", "rad/s", "initial in-plane rate, -0.1..0.1", "0";
-    "initial.beta_rate_radps", "rad/s", "initial out-of-plane rate, -0.1..0.1", "0";
+    "initial.alpha_rate_rad_per_s", "rad/s", "initial in-plane rate, -0.1..0.1", "0";
+    "initial.beta_rate_rad_per_s", "rad/s", "initial out-of-plane rate, -0.1..0.1", "0";
     "initial.modes", "", "initial modal coordinates: static (equilibrium) or zero", "static";
     "environment.gravity", "", "gradient (Eq. 11) or inverse_square (exact central gravity)", "paper: gradient";
     "environment.density_scale", "-", "scale on the Vallado Table 8-4 density, 0..100 (0: drag off)", "1: the mean table; plausible 0.5..2 (solar cycle); the paper's SAO model is unavailable";

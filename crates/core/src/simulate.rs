@@ -56,13 +56,13 @@ pub struct Summary {
     /// Deployed length at the end [m].
     pub final_length_m: f64,
     /// Total impulse ∫(|F₁| + |F₂| + τ) dt [N·s].
-    pub total_impulse_ns: f64,
+    pub total_impulse_n_s: f64,
     /// In-plane side-thruster impulse ∫|F₁| dt [N·s].
-    pub impulse_inplane_ns: f64,
+    pub impulse_inplane_n_s: f64,
     /// Out-of-plane side-thruster impulse ∫|F₂| dt [N·s].
-    pub impulse_outofplane_ns: f64,
+    pub impulse_outofplane_n_s: f64,
     /// Tether-aligned thruster impulse ∫τ dt [N·s].
-    pub impulse_axial_ns: f64,
+    pub impulse_axial_n_s: f64,
     /// First firing of the in-plane thruster [s].
     pub first_fire_inplane_s: Option<f64>,
     /// First firing of the out-of-plane thruster [s].
@@ -137,11 +137,11 @@ impl Trajectory {
         let mut names: Vec<String> = [
             "t_s",
             "length_m",
-            "length_rate_mps",
+            "length_rate_m_per_s",
             "alpha_rad",
             "beta_rad",
-            "alpha_rate_radps",
-            "beta_rate_radps",
+            "alpha_rate_rad_per_s",
+            "beta_rate_rad_per_s",
             "tension_exit_n",
             "tension_sat_n",
             "tension_exit_modal_n",
@@ -152,7 +152,7 @@ impl Trajectory {
             "commanded_length_m",
             "drum_force_n",
             "distance_m",
-            "impulse_total_ns",
+            "impulse_total_n_s",
         ]
         .iter()
         .map(|s| s.to_string())
@@ -408,7 +408,7 @@ fn linear_matrix(model: &Model, scale: &[f64]) -> Vec<f64> {
     let n = model.dim();
     let nu = model.nu;
     let mut a = vec![0.0; n * n];
-    let cratio = model.params.tether.damping_pas / model.params.tether.elastic_modulus_pa;
+    let cratio = model.params.tether.damping_pa_s / model.params.tether.elastic_modulus_pa;
     for i in 0..nu {
         a[(1 + i) * n + nu + 4 + i] = 1.0;
     }
@@ -530,10 +530,10 @@ pub fn run_model(model: &Model, opts: &RunOptions) -> (Summary, Option<Trajector
         slack_time_s: None,
         slack_length_m: None,
         final_length_m: y0[0],
-        total_impulse_ns: 0.0,
-        impulse_inplane_ns: 0.0,
-        impulse_outofplane_ns: 0.0,
-        impulse_axial_ns: 0.0,
+        total_impulse_n_s: 0.0,
+        impulse_inplane_n_s: 0.0,
+        impulse_outofplane_n_s: 0.0,
+        impulse_axial_n_s: 0.0,
         first_fire_inplane_s: None,
         first_fire_outofplane_s: None,
         first_fire_axial_s: None,
@@ -753,11 +753,11 @@ pub fn run_model(model: &Model, opts: &RunOptions) -> (Summary, Option<Trajector
         }
     }
     summary.final_length_m = yp[0];
-    summary.impulse_inplane_ns = yp[2 * nu + 6];
-    summary.impulse_outofplane_ns = yp[2 * nu + 7];
-    summary.impulse_axial_ns = yp[2 * nu + 8];
-    summary.total_impulse_ns =
-        summary.impulse_inplane_ns + summary.impulse_outofplane_ns + summary.impulse_axial_ns;
+    summary.impulse_inplane_n_s = yp[2 * nu + 6];
+    summary.impulse_outofplane_n_s = yp[2 * nu + 7];
+    summary.impulse_axial_n_s = yp[2 * nu + 8];
+    summary.total_impulse_n_s =
+        summary.impulse_inplane_n_s + summary.impulse_outofplane_n_s + summary.impulse_axial_n_s;
     let stats = Stepper::<ScaledSystem>::stats(&stepper);
     summary.steps = stats.steps;
     summary.rejected_steps = stats.rejected;

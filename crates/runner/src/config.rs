@@ -492,6 +492,6 @@ mod tests {
         let t = parse_param_text("preset = \"paper-fast\"\n[tether]\nmodes = 2\n", "mem").unwrap();
         let p = finish(t, "mem").unwrap();
         assert_eq!(p.tether.modes, 2);
-        assert_eq!(p.control.retrieval_rate_ps, 2.0e-4);
+        assert_eq!(p.control.retrieval_rate_per_s, 2.0e-4);
     }
 }

@@ -198,12 +198,12 @@ struct Headline {
     slack_time_h: f64,
     slack_length_km: f64,
     retrieval_h: f64,
-    impulse_ns: f64,
-    impulse_fast_ns: f64,
+    impulse_n_s: f64,
+    impulse_fast_n_s: f64,
     retrieval_fast_h: f64,
     /// Mean reel-in speed from the axial-thruster switch to completion, slow and fast [m/s].
-    reel_rate_mps: f64,
-    reel_rate_fast_mps: f64,
+    reel_rate_m_per_s: f64,
+    reel_rate_fast_m_per_s: f64,
     /// Stationkeeping: time-mean α and max |β| over the run [rad].
     sk_alpha_rad: f64,
     sk_beta_rad: f64,
@@ -258,19 +258,19 @@ fn headline(vary: &(dyn Fn(&mut Params) + Sync)) -> Result<Headline> {
         slack_time_h: h(t.slack_time_s),
         slack_length_km: t.slack_length_m.map_or(f64::NAN, |v| v / 1e3),
         retrieval_h: h(s.retrieval_time_s),
-        impulse_ns: if s.outcome == Outcome::Completed {
-            s.total_impulse_ns
+        impulse_n_s: if s.outcome == Outcome::Completed {
+            s.total_impulse_n_s
         } else {
             f64::NAN
         },
-        impulse_fast_ns: if f.outcome == Outcome::Completed {
-            f.total_impulse_ns
+        impulse_fast_n_s: if f.outcome == Outcome::Completed {
+            f.total_impulse_n_s
         } else {
             f64::NAN
         },
         retrieval_fast_h: h(f.retrieval_time_s),
-        reel_rate_mps: terminal_rate(&s, pt.events.completion_length_m),
-        reel_rate_fast_mps: terminal_rate(&f, pf.events.completion_length_m),
+        reel_rate_m_per_s: terminal_rate(&s, pt.events.completion_length_m),
+        reel_rate_fast_m_per_s: terminal_rate(&f, pf.events.completion_length_m),
         sk_alpha_rad,
         sk_beta_rad,
     })
@@ -333,13 +333,13 @@ const UNKNOWNS: &[Unknown] = &[
     },
     Unknown {
         name: "tether linear density",
-        key: "tether.linear_density_kgpm",
+        key: "tether.linear_density_kg_per_m",
         unit: "kg/km",
         factor: 1e3,
         lo: 3.0e-3,
         hi: 8.2e-3,
-        get: |p| p.tether.linear_density_kgpm,
-        set: |p, v| p.tether.linear_density_kgpm = v,
+        get: |p| p.tether.linear_density_kg_per_m,
+        set: |p, v| p.tether.linear_density_kg_per_m = v,
         source: "2 mm Kevlar (1440 kg/m3): 4.5 kg/km solid, about 3 kg/km braided; the TSS-1 \
                  conducting tether (2.54 mm, copper core) about 8.2 kg/km",
     },
@@ -373,13 +373,13 @@ const UNKNOWNS: &[Unknown] = &[
     },
     Unknown {
         name: "tether damping F/E",
-        key: "tether.damping_pas",
+        key: "tether.damping_pa_s",
         unit: "s",
         factor: 1.0,
         lo: 0.2,
         hi: 5.0,
-        get: |p| p.tether.damping_pas / p.tether.elastic_modulus_pa,
-        set: |p, v| p.tether.damping_pas = v * p.tether.elastic_modulus_pa,
+        get: |p| p.tether.damping_pa_s / p.tether.elastic_modulus_pa,
+        set: |p, v| p.tether.damping_pa_s = v * p.tether.elastic_modulus_pa,
         source: "assumed: damping ratio of the first longitudinal mode 0.5-12 % \
                  (omega_1 = 0.05 rad/s)",
     },
@@ -418,13 +418,13 @@ const UNKNOWNS: &[Unknown] = &[
     },
     Unknown {
         name: "drum inertia J/r^2",
-        key: "drum.inertia_kgm2",
+        key: "drum.inertia_kg_m2",
         unit: "kg",
         factor: 1.0,
         lo: 0.0,
         hi: 200.0,
-        get: |p| p.drum.inertia_kgm2 / p.drum.radius_m.powi(2),
-        set: |p, v| p.drum.inertia_kgm2 = v * p.drum.radius_m.powi(2),
+        get: |p| p.drum.inertia_kg_m2 / p.drum.radius_m.powi(2),
+        set: |p, v| p.drum.inertia_kg_m2 = v * p.drum.radius_m.powi(2),
         source: "estimate: an empty reel of 0.3 m radius, 0-18 kg m2 (the wound tether's \
                  inertia is already in rho*L)",
     },
@@ -564,9 +564,9 @@ fn sens_cells(h: &Headline) -> String {
             2
         ),
         cell(h.retrieval_h, pv::RETRIEVAL_H, pv::TOL, 2),
-        imp(h.impulse_ns, pv::IMPULSE_NS),
-        imp(h.impulse_fast_ns, pv::IMPULSE_FAST_NS),
-        cell(h.reel_rate_fast_mps, pv::REEL_RATE_MPS, pv::TOL, 2),
+        imp(h.impulse_n_s, pv::IMPULSE_NS),
+        imp(h.impulse_fast_n_s, pv::IMPULSE_FAST_NS),
+        cell(h.reel_rate_fast_m_per_s, pv::REEL_RATE_MPS, pv::TOL, 2),
         cell(h.sk_alpha_rad, pv::SK_ALPHA_RAD, pv::TOL_SK_ALPHA, 3),
         cell(h.sk_beta_rad, pv::SK_BETA_RAD, pv::TOL_SK_BETA, 4),
         o(0),
@@ -704,12 +704,12 @@ fn readme(
         format!("{} N s", fmt_thousands(pv::IMPULSE_NS)),
         format!(
             "{} N s (in-plane {}, out-of-plane {}, axial {})",
-            fmt_thousands(th.total_impulse_ns),
-            fmt_thousands(th.impulse_inplane_ns),
-            fmt_thousands(th.impulse_outofplane_ns),
-            fmt_thousands(th.impulse_axial_ns)
+            fmt_thousands(th.total_impulse_n_s),
+            fmt_thousands(th.impulse_inplane_n_s),
+            fmt_thousands(th.impulse_outofplane_n_s),
+            fmt_thousands(th.impulse_axial_n_s)
         ),
-        rel(th.total_impulse_ns, pv::IMPULSE_NS),
+        rel(th.total_impulse_n_s, pv::IMPULSE_NS),
         pv::TOL,
     );
     let lim = pt.thrusters.side_limit_n;
@@ -733,19 +733,19 @@ fn readme(
         format!("{} N s", fmt_thousands(pv::IMPULSE_FAST_NS)),
         format!(
             "{} N s (in-plane {}, out-of-plane {}, axial {})",
-            fmt_thousands(tf.total_impulse_ns),
-            fmt_thousands(tf.impulse_inplane_ns),
-            fmt_thousands(tf.impulse_outofplane_ns),
-            fmt_thousands(tf.impulse_axial_ns)
+            fmt_thousands(tf.total_impulse_n_s),
+            fmt_thousands(tf.impulse_inplane_n_s),
+            fmt_thousands(tf.impulse_outofplane_n_s),
+            fmt_thousands(tf.impulse_axial_n_s)
         ),
-        rel(tf.total_impulse_ns, pv::IMPULSE_FAST_NS),
+        rel(tf.total_impulse_n_s, pv::IMPULSE_FAST_NS),
         pv::TOL,
     );
     // Largest reel-in speed after the axial switch.
     let rate_max = |tr: &Trajectory, t0: Option<f64>| {
         let t0 = t0.unwrap_or(f64::INFINITY);
         let t = tr.column("t_s").unwrap_or(&[]);
-        tr.column("length_rate_mps")
+        tr.column("length_rate_m_per_s")
             .unwrap_or(&[])
             .iter()
             .zip(t)
@@ -759,12 +759,12 @@ fn readme(
         format!("{} m/s", pv::REEL_RATE_MPS),
         format!(
             "mean {} m/s from the switch at {} ({} m) to 9 m; largest {} m/s",
-            fmt_f(nominal.reel_rate_fast_mps, 2),
+            fmt_f(nominal.reel_rate_fast_m_per_s, 2),
             opt_h(tf.first_fire_axial_s),
             fmt_f(tf.axial_on_length_m.unwrap_or(f64::NAN), 0),
             fmt_f(rate_max(&c.fast.1, tf.first_fire_axial_s), 2)
         ),
-        rel(nominal.reel_rate_fast_mps, pv::REEL_RATE_MPS),
+        rel(nominal.reel_rate_fast_m_per_s, pv::REEL_RATE_MPS),
         pv::TOL,
     );
     let gap = match (tf.first_fire_inplane_s, tf.first_fire_outofplane_s) {
@@ -860,26 +860,26 @@ fn readme(
         ),
         (
             "total impulse, eps = 1.27 [N s]",
-            nominal.impulse_ns,
+            nominal.impulse_n_s,
             pv::IMPULSE_NS,
             pv::TOL,
-            |h| h.impulse_ns,
+            |h| h.impulse_n_s,
             "N s",
         ),
         (
             "total impulse, eps = 2.00 [N s]",
-            nominal.impulse_fast_ns,
+            nominal.impulse_fast_n_s,
             pv::IMPULSE_FAST_NS,
             pv::TOL,
-            |h| h.impulse_fast_ns,
+            |h| h.impulse_fast_n_s,
             "N s",
         ),
         (
             "terminal reel-in rate, eps = 2.00 [m/s]",
-            nominal.reel_rate_fast_mps,
+            nominal.reel_rate_fast_m_per_s,
             pv::REEL_RATE_MPS,
             pv::TOL,
-            |h| h.reel_rate_fast_mps,
+            |h| h.reel_rate_fast_m_per_s,
             "m/s",
         ),
     ];
@@ -906,19 +906,19 @@ fn readme(
          (about 1.08 km for a 450 kg satellite) at {:.2} h, the length follows the command of \
          Eq. (28) about {:.0} s late (the law's closed loop is critically damped at 2 omega), \
          and the terminal phase, a reel-speed servo to 1 m/s with a 100 s time constant \
-         (`control.final_rate_gain_ps`), takes a few minutes to reach full speed, so the mean \
+         (`control.final_rate_gain_per_s`), takes a few minutes to reach full speed, so the mean \
          speed of the terminal phase is {} m/s and it lasts {:.0} s. No parameter inside its \
          range moves the retrieval time by more than {:.2} h (see the sensitivity table). The \
          paper's 5.2 km at slack also suggests a tighter length tracking than ours (5.2 km is the \
          commanded length {:.0} s before 6.65 h; ours lags {:.0} s). See docs/model.md §4 for \
          the terminal-phase choice.\n",
         (pt.initial.length_m / th.axial_on_length_m.unwrap_or(f64::NAN)).ln()
-            / pt.control.retrieval_rate_ps
+            / pt.control.retrieval_rate_per_s
             / 3600.0,
         th.first_fire_axial_s.unwrap_or(f64::NAN)
             - (pt.initial.length_m / th.axial_on_length_m.unwrap_or(f64::NAN)).ln()
-                / pt.control.retrieval_rate_ps,
-        fmt_f(nominal.reel_rate_mps, 2),
+                / pt.control.retrieval_rate_per_s,
+        fmt_f(nominal.reel_rate_m_per_s, 2),
         th.retrieval_time_s.unwrap_or(f64::NAN) - th.first_fire_axial_s.unwrap_or(f64::NAN),
         sens.iter()
             .map(|(_, _, h)| (h.retrieval_h - nominal.retrieval_h).abs())
@@ -926,10 +926,10 @@ fn readme(
             .fold(0.0, f64::max),
         pv::SLACK_TIME_H * 3600.0
             - (pt.initial.length_m / (pv::SLACK_LENGTH_KM * 1e3)).ln()
-                / pt.control.retrieval_rate_ps,
+                / pt.control.retrieval_rate_per_s,
         tt.slack_time_s.unwrap_or(f64::NAN)
             - (pt.initial.length_m / tt.slack_length_m.unwrap_or(f64::NAN)).ln()
-                / pt.control.retrieval_rate_ps,
+                / pt.control.retrieval_rate_per_s,
     );
 
     // Parameter set.
@@ -966,7 +966,7 @@ fn readme(
         pt.thrusters.zeta,
         pt.thrusters.side_limit_n,
         pt.thrusters.axial_thrust_n,
-        pt.control.final_reel_rate_mps,
+        pt.control.final_reel_rate_m_per_s,
     );
 
     // Sensitivity.
@@ -1142,7 +1142,7 @@ fn figures(out: &Path, c: &Cases) -> Result<Vec<String>> {
             vec![
                 one(
                     tf,
-                    "length_rate_mps",
+                    "length_rate_m_per_s",
                     -1.0,
                     "reel-in rate [m/s]",
                     "reel-in rate −u₁",

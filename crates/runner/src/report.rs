@@ -21,13 +21,13 @@ pub fn summary_table(s: &Summary) -> String {
         ("slack time", opt(s.slack_time_s, "h", 3600.0, 4)),
         ("length at slack", opt(s.slack_length_m, "km", 1000.0, 3)),
         ("final length", format!("{:.3} m", s.final_length_m)),
-        ("total impulse", format!("{:.1} N*s", s.total_impulse_ns)),
-        ("  in-plane", format!("{:.1} N*s", s.impulse_inplane_ns)),
+        ("total impulse", format!("{:.1} N*s", s.total_impulse_n_s)),
+        ("  in-plane", format!("{:.1} N*s", s.impulse_inplane_n_s)),
         (
             "  out-of-plane",
-            format!("{:.1} N*s", s.impulse_outofplane_ns),
+            format!("{:.1} N*s", s.impulse_outofplane_n_s),
         ),
-        ("  axial", format!("{:.1} N*s", s.impulse_axial_ns)),
+        ("  axial", format!("{:.1} N*s", s.impulse_axial_n_s)),
         (
             "in-plane on at",
             opt(s.first_fire_inplane_s, "h", 3600.0, 4),

@@ -280,7 +280,7 @@ fn main() {
             "retrieval_time_s": r.retrieval,
             "slack_time_s": r.slack,
             "end_time_s": r.end,
-            "total_impulse_ns": r.impulse,
+            "total_impulse_n_s": r.impulse,
             "steps": r.steps,
             "rhs_evals": r.evals,
             "wall_s": best,

@@ -1077,7 +1077,7 @@ modes = { dist = "choice", values = [2, 3] }
 
     #[test]
     fn sweep_cells_and_common_random_numbers() {
-        let text = SPEC.replace("cases = 10", "replicates = 4") + "[sweep]\n\"thrusters.zeta\" = [5.0, 10.0, 20.0]\n\"control.retrieval_rate_ps\" = { from = 1e-4, to = 2e-4, steps = 2 }\n";
+        let text = SPEC.replace("cases = 10", "replicates = 4") + "[sweep]\n\"thrusters.zeta\" = [5.0, 10.0, 20.0]\n\"control.retrieval_rate_per_s\" = { from = 1e-4, to = 2e-4, steps = 2 }\n";
         let s = study(&text).unwrap();
         assert_eq!(s.cells(), 6);
         assert_eq!(s.total(), 24);

@@ -145,7 +145,7 @@ pub struct GroupSummary {
     /// Retrieval time of completed cases [s].
     pub retrieval_time_s: Option<Stats>,
     /// Total impulse [N·s].
-    pub total_impulse_ns: Option<Stats>,
+    pub total_impulse_n_s: Option<Stats>,
 }
 
 #[derive(Default)]
@@ -201,7 +201,7 @@ pub fn summarize_dir(dir: &Path, by: &[String]) -> Result<Vec<GroupSummary>> {
             .into());
         }
     }
-    let fixed = ["outcome", "slack", "retrieval_time_s", "total_impulse_ns"];
+    let fixed = ["outcome", "slack", "retrieval_time_s", "total_impulse_n_s"];
     let mut cols: Vec<&str> = fixed.to_vec();
     cols.extend(by.iter().map(|s| s.as_str()));
     let mut groups: BTreeMap<Vec<Cell>, Acc> = BTreeMap::new();
@@ -213,7 +213,7 @@ pub fn summarize_dir(dir: &Path, by: &[String]) -> Result<Vec<GroupSummary>> {
                 idx("outcome"),
                 idx("slack"),
                 idx("retrieval_time_s"),
-                idx("total_impulse_ns"),
+                idx("total_impulse_n_s"),
             );
             let ib: Vec<Option<usize>> = by.iter().map(|n| idx(n)).collect();
             for r in 0..b.num_rows() {
@@ -257,7 +257,7 @@ pub fn summarize_dir(dir: &Path, by: &[String]) -> Result<Vec<GroupSummary>> {
             slack: proportion(a.slack, a.started),
             completed: proportion(a.completed, a.started),
             retrieval_time_s: stats(&mut a.rt),
-            total_impulse_ns: stats(&mut a.imp),
+            total_impulse_n_s: stats(&mut a.imp),
         })
         .collect())
 }
@@ -340,7 +340,7 @@ pub fn run(dir: &Path, by: Option<&str>, as_json: bool) -> Result<()> {
             fmt_prop("P(slack)", &g.slack),
             fmt_prop("P(completed)", &g.completed),
             fmt_stats("retrieval_time_s", &g.retrieval_time_s),
-            fmt_stats("total_impulse_ns", &g.total_impulse_ns)
+            fmt_stats("total_impulse_n_s", &g.total_impulse_n_s)
         );
     }
     Ok(())

@@ -57,7 +57,7 @@ fn main() {
             "retrieval_time_s": s.retrieval_time_s,
             "slack_time_s": s.slack_time_s,
             "end_time_s": s.end_time_s,
-            "total_impulse_ns": s.total_impulse_ns,
+            "total_impulse_n_s": s.total_impulse_n_s,
             "first_fire_axial_s": s.first_fire_axial_s,
             "first_fire_inplane_s": s.first_fire_inplane_s,
             "first_fire_outofplane_s": s.first_fire_outofplane_s,
