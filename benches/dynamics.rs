@@ -15,7 +15,8 @@
 //! `cargo bench -p tether-core --bench dynamics -- --test`
 // criterion_group! generates an undocumented pub fn.
 #![allow(missing_docs)]
-use criterion::{black_box, criterion_group, criterion_main, BatchSize, Criterion};
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use std::hint::black_box;
 use std::time::Duration;
 use tether_core::ode::test_problems::HarmonicOscillator;
 use tether_core::ode::{Dopri5, Stepper, StepperOptions};

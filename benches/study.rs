@@ -8,7 +8,8 @@
 //! CI smoke run: `cargo bench -p tether-runner --bench study -- --test`
 // criterion_group! generates an undocumented pub fn.
 #![allow(missing_docs)]
-use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion};
+use std::hint::black_box;
 use std::time::Duration;
 use tether_runner::study::dataset::{cases_batch, parquet_bytes, provenance, CaseRow};
 use tether_runner::study::exec::run_case;

@@ -20,7 +20,7 @@
 //!   hash-based nested uniform scramble of Burley 2020 ("Practical Hash-based Owen Scrambling",
 //!   JCGT 9(4)) seeded per key. Dimension d is the d-th sampled key in sorted key order.
 
-use rand::{Rng, RngCore, SeedableRng};
+use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha20Rng;
 use rand_distr::Distribution;
 use sha2::{Digest, Sha256};
@@ -122,7 +122,7 @@ pub fn key_seed(tag: &str, seed: u64, key: &str) -> u32 {
 }
 
 /// A uniform number in the open interval (0, 1) with 53 random bits.
-pub fn open01(rng: &mut impl RngCore) -> f64 {
+pub fn open01(rng: &mut impl Rng) -> f64 {
     ((rng.next_u64() >> 11) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64)
 }
 
@@ -355,7 +355,7 @@ impl Dist {
     pub fn draw(&self, rng: &mut ChaCha20Rng) -> toml::Value {
         match self {
             Dist::Fixed(v) => v.clone(),
-            Dist::Uniform { lo, hi } => toml::Value::Float(rng.gen_range(*lo..*hi)),
+            Dist::Uniform { lo, hi } => toml::Value::Float(rng.random_range(*lo..*hi)),
             Dist::Normal { mean, std } => match rand_distr::Normal::new(*mean, *std) {
                 Ok(d) => toml::Value::Float(d.sample(rng)),
                 Err(_) => toml::Value::Float(f64::NAN),
@@ -365,10 +365,12 @@ impl Dist {
                 Err(_) => toml::Value::Float(f64::NAN),
             },
             Dist::TruncatedNormal { .. } => self.quantile(open01(rng)),
-            Dist::Choice { values, weights } => match rand_distr::WeightedIndex::new(weights) {
-                Ok(d) => values[d.sample(rng)].clone(),
-                Err(_) => values[0].clone(),
-            },
+            Dist::Choice { values, weights } => {
+                match rand_distr::weighted::WeightedIndex::new(weights) {
+                    Ok(d) => values[d.sample(rng)].clone(),
+                    Err(_) => values[0].clone(),
+                }
+            }
         }
     }
 }
