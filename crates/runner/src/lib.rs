@@ -4,6 +4,7 @@
 //! **Architecture invariant:** all I/O, threads and file formats live here; the physics lives
 //! in `tether-core`.
 
+pub mod atomic;
 pub mod cli;
 pub mod config;
 pub mod paper;
