@@ -17,6 +17,7 @@ pub mod proportions;
 pub mod quantiles;
 pub mod rng;
 pub mod running;
+pub mod sensitivity;
 pub mod special;
 pub mod twosample;
 

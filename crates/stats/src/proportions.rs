@@ -226,7 +226,7 @@ pub fn two_proportion_score_test(k1: u64, n1: u64, k2: u64, n2: u64) -> Result<T
 
 /// A paired 2 × 2 table of binary outcomes over the same cases: `both` = event under A and B,
 /// `only_a`, `only_b`, `neither`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub struct PairedTable {
     /// Event under both.
     pub both: u64,
