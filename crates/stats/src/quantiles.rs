@@ -116,8 +116,11 @@ pub fn quantile_interval_ranks(
 pub fn quantile_interval_min_n(p: f64, confidence: f64) -> Result<usize> {
     alpha_of(confidence)?;
     check_probability("quantile_interval_min_n: p", p)?;
-    let mut n = 2usize;
-    while 1.0 - p.powi(n as i32) - (1.0 - p).powi(n as i32) < confidence {
+    // p^n + q^n ≤ α needs at least max(p, q)^n ≤ α: start just below that bound.
+    let alpha = 1.0 - confidence;
+    let start = (alpha.ln() / p.max(1.0 - p).ln()).floor() as usize;
+    let mut n = start.saturating_sub(1).max(2);
+    while p.powf(n as f64) + (1.0 - p).powf(n as f64) > alpha {
         n += 1;
     }
     Ok(n)

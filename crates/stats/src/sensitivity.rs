@@ -289,21 +289,15 @@ pub fn sobol_indices(
     let ys: Vec<f64> = y.iter().map(|v| (v - mean) / sd).collect();
     let (a, b, ab) = split_layout(&ys, n, k);
     let all: Vec<usize> = (0..n).collect();
-    let mut rng = SplitMix64::new(seed);
-    let boot_idx: Vec<Vec<usize>> = (0..resamples)
-        .map(|_| (0..n).map(|_| rng.index(n)).collect())
-        .collect();
+    let boot = bootstrap_sobol(&a, &b, &ab, resamples, seed);
     let z = normal_quantile(0.5 + confidence / 2.0);
     Ok(ab
         .iter()
-        .map(|abi| {
+        .enumerate()
+        .map(|(i, abi)| {
             let (s1, st) = sobol_point(&a, &b, abi, &all);
-            let boot: Vec<(f64, f64)> = boot_idx
-                .iter()
-                .map(|idx| sobol_point(&a, &b, abi, idx))
-                .collect();
-            let sd1 = sample_sd(boot.iter().map(|p| p.0));
-            let sdt = sample_sd(boot.iter().map(|p| p.1));
+            let sd1 = sample_sd(boot.iter().map(|r| r[i].0));
+            let sdt = sample_sd(boot.iter().map(|r| r[i].1));
             let est = |v: f64, s: f64, method| Estimate {
                 estimate: v,
                 lower: v - z * s,
@@ -320,6 +314,28 @@ pub fn sobol_indices(
             }
         })
         .collect())
+}
+
+/// (S₁, S_T) of every input for each bootstrap resample of the N base rows; one index
+/// buffer is reused, so memory is O(N + resamples·k).
+fn bootstrap_sobol(
+    a: &[f64],
+    b: &[f64],
+    ab: &[Vec<f64>],
+    resamples: usize,
+    seed: u64,
+) -> Vec<Vec<(f64, f64)>> {
+    let n = a.len();
+    let mut rng = SplitMix64::new(seed);
+    let mut idx = vec![0usize; n];
+    (0..resamples)
+        .map(|_| {
+            for v in idx.iter_mut() {
+                *v = rng.index(n);
+            }
+            ab.iter().map(|abi| sobol_point(a, b, abi, &idx)).collect()
+        })
+        .collect()
 }
 
 fn sample_sd(values: impl Iterator<Item = f64> + Clone) -> f64 {
