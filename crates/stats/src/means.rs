@@ -71,7 +71,12 @@ pub fn welch_difference(x: &[f64], y: &[f64], confidence: f64) -> Result<MeanDif
     let (my, vy) = mean_variance(y);
     let (ax, ay) = (vx / x.len() as f64, vy / y.len() as f64);
     let se = (ax + ay).sqrt();
-    let df = (ax + ay).powi(2) / (ax * ax / (x.len() - 1) as f64 + ay * ay / (y.len() - 1) as f64);
+    let df = if se > 0.0 {
+        (ax + ay).powi(2) / (ax * ax / (x.len() - 1) as f64 + ay * ay / (y.len() - 1) as f64)
+    } else {
+        // Both samples constant: no variance to weigh; the interval has zero width anyway.
+        (x.len() + y.len() - 2) as f64
+    };
     difference_result(
         mx - my,
         se,
@@ -320,5 +325,10 @@ mod tests {
         assert!(student_t(&[1.0, 2.0], 1.5).is_err());
         assert!(paired_difference(&[1.0, 2.0], &[1.0], 0.95).is_err());
         assert!(bca_mean(&[1.0, 1.0, 1.0, 1.0], 0.95, 1000, 1).is_err());
+        let w = welch_difference(&[1.0, 1.0], &[2.0, 2.0, 2.0], 0.95).unwrap();
+        assert_eq!(
+            (w.difference.lower, w.difference.upper, w.test.p_value),
+            (-1.0, -1.0, 0.0)
+        );
     }
 }

@@ -126,6 +126,56 @@ pub fn quantile_interval_min_n(p: f64, confidence: f64) -> Result<usize> {
     Ok(n)
 }
 
+/// Which one-sided bound on a quantile.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Side {
+    /// ξₚ ≤ x₍ᵤ₎ with confidence ≥ the level ("p95 of impulse is below …").
+    Upper,
+    /// ξₚ ≥ x₍ₗ₎ with confidence ≥ the level.
+    Lower,
+}
+
+/// One-sided order-statistic bound on the p-quantile: the rank (1-based) of the tightest
+/// x₍ᵤ₎ with P(B ≤ u − 1) ≥ confidence (upper) or x₍ₗ₎ with P(B ≥ l) ≥ confidence (lower), with
+/// its exact coverage; None when even x₍ₙ₎ (upper: 1 − pⁿ) or x₍₁₎ (lower: 1 − (1 − p)ⁿ) falls
+/// short.
+pub fn quantile_bound_rank(
+    n: usize,
+    p: f64,
+    confidence: f64,
+    side: Side,
+) -> Result<Option<(usize, f64)>> {
+    alpha_of(confidence)?;
+    check_probability("quantile_bound_rank: p", p)?;
+    let cover = |r: usize| match side {
+        Side::Upper => binomial_cdf((r - 1) as u64, n as u64, p),
+        Side::Lower => 1.0 - binomial_cdf((r - 1) as u64, n as u64, p),
+    };
+    let found = match side {
+        Side::Upper => (1..=n).find(|&u| cover(u) >= confidence),
+        Side::Lower => (1..=n).rev().find(|&l| cover(l) >= confidence),
+    };
+    Ok(found.map(|r| (r, cover(r))))
+}
+
+/// The least n at which a one-sided bound on the p-quantile can reach `confidence`:
+/// n ≥ ln(1 − confidence)/ln p (upper) or /ln(1 − p) (lower).
+pub fn quantile_bound_min_n(p: f64, confidence: f64, side: Side) -> Result<usize> {
+    let alpha = alpha_of(confidence)?;
+    check_probability("quantile_bound_min_n: p", p)?;
+    let q = match side {
+        Side::Upper => p,
+        Side::Lower => 1.0 - p,
+    };
+    let mut n = ((alpha.ln() / q.ln()).floor() as usize)
+        .saturating_sub(1)
+        .max(1);
+    while q.powf(n as f64) > alpha {
+        n += 1;
+    }
+    Ok(n)
+}
+
 /// A sample quantile with its order-statistic interval, or the reason it has none.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct QuantileEstimate {
@@ -261,6 +311,39 @@ mod tests {
         let q = quantile_interval(&x, 0.05, 0.95).unwrap();
         assert!(q.interval.is_none());
         assert_eq!(q.min_n, 59);
+    }
+
+    #[test]
+    fn one_sided_bounds_have_exact_coverage_and_minimum_n() {
+        // Upper bound on p95 at 95 %: attainable iff 1 − 0.95ⁿ ≥ 0.95 ⇔ n ≥ 59 (the classic
+        // "59 runs, take the maximum" rule of Wilks 1941).
+        assert_eq!(quantile_bound_min_n(0.95, 0.95, Side::Upper).unwrap(), 59);
+        assert_eq!(quantile_bound_min_n(0.05, 0.95, Side::Lower).unwrap(), 59);
+        assert_eq!(
+            quantile_bound_rank(58, 0.95, 0.95, Side::Upper).unwrap(),
+            None
+        );
+        let (u, c) = quantile_bound_rank(59, 0.95, 0.95, Side::Upper)
+            .unwrap()
+            .unwrap();
+        assert_eq!(u, 59);
+        assert!((c - (1.0 - 0.95_f64.powi(59))).abs() < 1e-12);
+        for n in 5..=200 {
+            for (p, side) in [(0.95, Side::Upper), (0.05, Side::Lower), (0.5, Side::Upper)] {
+                let min_n = quantile_bound_min_n(p, 0.9, side).unwrap();
+                match quantile_bound_rank(n, p, 0.9, side).unwrap() {
+                    Some((r, c)) => {
+                        let indep = match side {
+                            Side::Upper => coverage_by_recurrence(n, p, 0, r),
+                            Side::Lower => coverage_by_recurrence(n, p, r, n + 1),
+                        };
+                        assert!(indep >= 0.9 - 1e-12 && (indep - c).abs() < 1e-12);
+                        assert!(n >= min_n);
+                    }
+                    None => assert!(n < min_n, "n {n} p {p}"),
+                }
+            }
+        }
     }
 
     #[test]
