@@ -15,6 +15,7 @@ import json
 import os
 import pathlib
 import subprocess
+import warnings
 
 import numpy as np
 import pytest
@@ -41,7 +42,21 @@ def probe():
             assert "ok" in r, r
         return [r["ok"] for r in results]
 
+    call.path = path
     return call
+
+
+def test_probe_refuses_bad_input_with_exit_code_2(probe):
+    for bad in ("not json", '[{"op": "wilson", "k": 1}]', '[{"op": "nope"}]'):
+        out = subprocess.run([probe.path], input=bad, capture_output=True, text=True)
+        assert out.returncode == 2 and "expected a JSON array of requests" in out.stderr
+        assert out.stdout == ""
+    # Well-formed but invalid arguments are per-request errors naming the problem.
+    out = subprocess.run(
+        [probe.path], input='[{"op": "wilson", "k": 5, "n": 3, "confidence": 0.95}]',
+        capture_output=True, text=True, check=True,
+    )
+    assert json.loads(out.stdout) == [{"error": "wilson: 5 events out of 3 trials"}]
 
 
 def lists(*arrays):
@@ -222,8 +237,6 @@ def test_anderson_ksamp_matches_scipy(probe):
             (g,) = probe(
                 {"op": "anderson_ksamp", "samples": lists(*samples), "midrank": midrank}
             )
-            import warnings
-
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 ref = stats.anderson_ksamp(samples, midrank=midrank)
