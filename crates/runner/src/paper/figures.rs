@@ -8,20 +8,6 @@ use plotters::prelude::*;
 use std::path::Path;
 use tether_core::Trajectory;
 
-/// File names and captions, in the paper's order.
-pub(super) const FIGURES: &[(&str, &str)] = &[
-    ("fig1_tension.png", "Fig. 1, tether tension at the drum exit with (solid) and without (dashed) thruster augmentation."),
-    ("fig2_length.png", "Fig. 2, deployed tether length."),
-    ("fig3_out_of_plane.png", "Fig. 3, out-of-plane angle beta."),
-    ("fig4_in_plane.png", "Fig. 4, in-plane angle alpha."),
-    ("fig5_thrust.png", "Fig. 5, side thrust, eps = 1.27: out-of-plane (solid) and in-plane (dashed)."),
-    ("fig6_fast_length_angles.png", "Fig. 6, fast retrieval (eps = 2.00): length, in-plane and out-of-plane angle."),
-    ("fig7_fast_rate_tension.png", "Fig. 7, fast retrieval: reel-in rate and tether tension."),
-    ("fig8_fast_inplane_thrust.png", "Fig. 8, fast retrieval: in-plane thrust."),
-    ("fig9_fast_outofplane_thrust.png", "Fig. 9, fast retrieval: out-of-plane thrust."),
-    ("fig10_stationkeeping.png", "Not in the paper: stationkeeping at 100 km with the drum locked, the angles' equilibrium and amplitude."),
-];
-
 /// One curve: x in hours.
 pub(super) struct Curve {
     pub(super) label: String,
@@ -58,117 +44,138 @@ pub(super) fn curve(tr: &Trajectory, name: &str, scale: f64, label: &str, dashed
     }
 }
 
-pub(super) fn figures(out: &Path, c: &Cases) -> Result<Vec<String>> {
-    let (th, tt, tf, tk) = (&c.thrust.1, &c.tension.1, &c.fast.1, &c.sk.1);
-    let with = "tension + thrust control";
-    let alone = "tension control alone";
-    let pair = |name: &str, scale: f64, ylabel: &str| Panel {
-        y_label: ylabel.into(),
+/// One figure: its file, its README caption, the title drawn on it and its panels — one table,
+/// so that a file, its caption and its content cannot fall out of step.
+pub(super) struct Figure {
+    /// File name in the output folder.
+    pub(super) file: &'static str,
+    /// Caption in the README's figure list.
+    pub(super) caption: &'static str,
+    /// Title drawn above the panels.
+    title: &'static str,
+    /// The panels, from the four runs.
+    panels: fn(&Cases) -> Vec<Panel>,
+}
+
+const WITH: &str = "tension + thrust control";
+const ALONE: &str = "tension control alone";
+
+/// A panel of one column of the thrust (solid) and tension-only (dashed) runs.
+fn pair(c: &Cases, name: &str, scale: f64, y_label: &str) -> Panel {
+    Panel {
+        y_label: y_label.into(),
         curves: vec![
-            curve(th, name, scale, with, false),
-            curve(tt, name, scale, alone, true),
+            curve(&c.thrust.1, name, scale, WITH, false),
+            curve(&c.tension.1, name, scale, ALONE, true),
         ],
-    };
-    let one = |tr: &Trajectory, name: &str, scale: f64, ylabel: &str, label: &str| Panel {
-        y_label: ylabel.into(),
+    }
+}
+
+/// A panel of one column of one run.
+fn one(tr: &Trajectory, name: &str, scale: f64, y_label: &str, label: &str) -> Panel {
+    Panel {
+        y_label: y_label.into(),
         curves: vec![curve(tr, name, scale, label, false)],
-    };
-    let specs: Vec<(&str, &str, Vec<Panel>)> = vec![
-        (
-            FIGURES[0].0,
-            "Fig. 1  Tether tension with and without thruster augmentation",
-            vec![pair("tension_exit_n", 1.0, "tension at drum exit [N]")],
-        ),
-        (
-            FIGURES[1].0,
-            "Fig. 2  Deployed tether length",
-            vec![pair("length_m", 1e-3, "deployed length [km]")],
-        ),
-        (
-            FIGURES[2].0,
-            "Fig. 3  Out-of-plane behaviour",
-            vec![pair("beta_rad", 1.0, "out-of-plane angle β [rad]")],
-        ),
-        (
-            FIGURES[3].0,
-            "Fig. 4  In-plane behaviour",
-            vec![pair("alpha_rad", 1.0, "in-plane angle α [rad]")],
-        ),
-        (
-            FIGURES[4].0,
-            "Fig. 5  Thrust time histories (ε = 1.27)",
+    }
+}
+
+/// The figures, in the paper's order.
+pub(super) const FIGURES: &[Figure] = &[
+    Figure {
+        file: "fig1_tension.png",
+        caption: "Fig. 1, tether tension at the drum exit with (solid) and without (dashed) thruster augmentation.",
+        title: "Fig. 1  Tether tension with and without thruster augmentation",
+        panels: |c| vec![pair(c, "tension_exit_n", 1.0, "tension at drum exit [N]")],
+    },
+    Figure {
+        file: "fig2_length.png",
+        caption: "Fig. 2, deployed tether length.",
+        title: "Fig. 2  Deployed tether length",
+        panels: |c| vec![pair(c, "length_m", 1e-3, "deployed length [km]")],
+    },
+    Figure {
+        file: "fig3_out_of_plane.png",
+        caption: "Fig. 3, out-of-plane angle beta.",
+        title: "Fig. 3  Out-of-plane behaviour",
+        panels: |c| vec![pair(c, "beta_rad", 1.0, "out-of-plane angle β [rad]")],
+    },
+    Figure {
+        file: "fig4_in_plane.png",
+        caption: "Fig. 4, in-plane angle alpha.",
+        title: "Fig. 4  In-plane behaviour",
+        panels: |c| vec![pair(c, "alpha_rad", 1.0, "in-plane angle α [rad]")],
+    },
+    Figure {
+        file: "fig5_thrust.png",
+        caption: "Fig. 5, side thrust, eps = 1.27: out-of-plane (solid) and in-plane (dashed).",
+        title: "Fig. 5  Thrust time histories (ε = 1.27)",
+        panels: |c| {
             vec![Panel {
                 y_label: "side thrust [N]".into(),
                 curves: vec![
-                    curve(th, "thrust_outofplane_n", 1.0, "out-of-plane F₂", false),
-                    curve(th, "thrust_inplane_n", 1.0, "in-plane F₁", true),
+                    curve(&c.thrust.1, "thrust_outofplane_n", 1.0, "out-of-plane F₂", false),
+                    curve(&c.thrust.1, "thrust_inplane_n", 1.0, "in-plane F₁", true),
                 ],
-            }],
-        ),
-        (
-            FIGURES[5].0,
-            "Fig. 6  Fast retrieval with thruster augmented tension control (ε = 2.00)",
+            }]
+        },
+    },
+    Figure {
+        file: "fig6_fast_length_angles.png",
+        caption: "Fig. 6, fast retrieval (eps = 2.00): length, in-plane and out-of-plane angle.",
+        title: "Fig. 6  Fast retrieval with thruster augmented tension control (ε = 2.00)",
+        panels: |c| {
             vec![
-                one(tf, "length_m", 1e-3, "length [km]", "deployed length"),
-                one(tf, "alpha_rad", 1.0, "α [rad]", "in-plane angle"),
-                one(tf, "beta_rad", 1.0, "β [rad]", "out-of-plane angle"),
-            ],
-        ),
-        (
-            FIGURES[6].0,
-            "Fig. 7  Tether tension and retrieval rate for fast retrieval",
+                one(&c.fast.1, "length_m", 1e-3, "length [km]", "deployed length"),
+                one(&c.fast.1, "alpha_rad", 1.0, "α [rad]", "in-plane angle"),
+                one(&c.fast.1, "beta_rad", 1.0, "β [rad]", "out-of-plane angle"),
+            ]
+        },
+    },
+    Figure {
+        file: "fig7_fast_rate_tension.png",
+        caption: "Fig. 7, fast retrieval: reel-in rate and tether tension.",
+        title: "Fig. 7  Tether tension and retrieval rate for fast retrieval",
+        panels: |c| {
             vec![
-                one(
-                    tf,
-                    "length_rate_m_per_s",
-                    -1.0,
-                    "reel-in rate [m/s]",
-                    "reel-in rate −u₁",
-                ),
-                one(
-                    tf,
-                    "tension_exit_n",
-                    1.0,
-                    "tension [N]",
-                    "tension at drum exit",
-                ),
-            ],
-        ),
-        (
-            FIGURES[7].0,
-            "Fig. 8  In-plane thrust for fast retrieval",
-            vec![one(
-                tf,
-                "thrust_inplane_n",
-                1.0,
-                "in-plane thrust F₁ [N]",
-                "in-plane F₁",
-            )],
-        ),
-        (
-            FIGURES[8].0,
-            "Fig. 9  Out-of-plane thrust for fast retrieval",
-            vec![one(
-                tf,
-                "thrust_outofplane_n",
-                1.0,
-                "out-of-plane thrust F₂ [N]",
-                "out-of-plane F₂",
-            )],
-        ),
-        (
-            FIGURES[9].0,
-            "Stationkeeping at 100 km, drum locked, thrusters off",
+                one(&c.fast.1, "length_rate_m_per_s", -1.0, "reel-in rate [m/s]", "reel-in rate −u₁"),
+                one(&c.fast.1, "tension_exit_n", 1.0, "tension [N]", "tension at drum exit"),
+            ]
+        },
+    },
+    Figure {
+        file: "fig8_fast_inplane_thrust.png",
+        caption: "Fig. 8, fast retrieval: in-plane thrust.",
+        title: "Fig. 8  In-plane thrust for fast retrieval",
+        panels: |c| vec![one(&c.fast.1, "thrust_inplane_n", 1.0, "in-plane thrust F₁ [N]", "in-plane F₁")],
+    },
+    Figure {
+        file: "fig9_fast_outofplane_thrust.png",
+        caption: "Fig. 9, fast retrieval: out-of-plane thrust.",
+        title: "Fig. 9  Out-of-plane thrust for fast retrieval",
+        panels: |c| {
+            vec![one(&c.fast.1, "thrust_outofplane_n", 1.0, "out-of-plane thrust F₂ [N]", "out-of-plane F₂")]
+        },
+    },
+    Figure {
+        file: "fig10_stationkeeping.png",
+        caption: "Not in the paper: stationkeeping at 100 km with the drum locked, the angles' equilibrium and amplitude.",
+        title: "Stationkeeping at 100 km, drum locked, thrusters off",
+        panels: |c| {
             vec![
-                one(tk, "alpha_rad", 1.0, "α [rad]", "in-plane angle"),
-                one(tk, "beta_rad", 1.0, "β [rad]", "out-of-plane angle"),
-            ],
-        ),
-    ];
+                one(&c.sk.1, "alpha_rad", 1.0, "α [rad]", "in-plane angle"),
+                one(&c.sk.1, "beta_rad", 1.0, "β [rad]", "out-of-plane angle"),
+            ]
+        },
+    },
+];
+
+/// Draws every figure into `out`; returns the file names.
+pub(super) fn figures(out: &Path, c: &Cases) -> Result<Vec<String>> {
     let mut files = Vec::new();
-    for (file, title, panels) in &specs {
-        draw(&out.join(file), title, panels).with_context(|| format!("drawing {file}"))?;
-        files.push(file.to_string());
+    for f in FIGURES {
+        draw(&out.join(f.file), f.title, &(f.panels)(c))
+            .with_context(|| format!("drawing {}", f.file))?;
+        files.push(f.file.to_string());
     }
     Ok(files)
 }
