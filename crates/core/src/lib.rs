@@ -6,11 +6,15 @@
 //! threads; everything it returns is plain data.
 
 pub mod atmosphere;
+pub mod extremes;
 pub mod model;
 pub mod ode;
+pub mod outcome;
 pub mod params;
 pub mod simulate;
 
 pub use model::{Latches, Model, Outputs};
+pub use outcome::{outcomes_help, outcomes_markdown, OUTCOMES};
+pub use params::TetherEndAction;
 pub use params::{ParamError, Params, Preset, PRESETS};
-pub use simulate::{run_model, simulate, Outcome, RowKind, RunOptions, Summary, Trajectory};
+pub use simulate::{run_model, simulate, Event, Outcome, RowKind, RunOptions, Summary, Trajectory};

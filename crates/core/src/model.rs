@@ -35,6 +35,8 @@ pub struct Latches {
     /// Tether-aligned thruster firing and terminal reel-in active, with its start time [s]
     /// and the deployed length then [m].
     pub axial: Option<(f64, f64)>,
+    /// Drum brake holding the reel at the tether end (u₁ ≡ 0, ℓ = L).
+    pub brake: bool,
 }
 
 /// Everything the right-hand side knows besides the state: quantities for outputs and events.
@@ -60,6 +62,25 @@ pub struct Outputs {
     pub drum_force_n: f64,
     /// Distance drum exit to satellite y(L) [m] (stretched).
     pub distance_m: f64,
+    /// Outward load carried by the drum brake [N] (0 when the brake is off): the force that
+    /// keeps u̇₁ = 0; negative when the torque law pulls in harder than the tether pulls out.
+    pub brake_force_n: f64,
+    /// Altitude of the satellite above the spherical Earth of radius `orbit.earth_radius_m` [m].
+    pub satellite_altitude_m: f64,
+}
+
+/// What an impulsive drum stop did to the state ([`Model::apply_drum_stop`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DrumStop {
+    /// Reel rate u₁ just before the stop [m/s].
+    pub reel_rate_m_per_s: f64,
+    /// Effective mass at the drum 1/(M⁻¹)₀₀ [kg]: the reel, the wound tether and the part of
+    /// the deployed tether and satellite that the free modes do not carry on.
+    pub effective_mass_kg: f64,
+    /// Impulse of the brake on the reel coordinate [N·s] (negative: it stops a pay-out).
+    pub impulse_n_s: f64,
+    /// Kinetic energy of the axial motion lost in the brake [J] = ½·m_eff·u₁².
+    pub energy_lost_j: f64,
 }
 
 /// Model constants derived once from [`Params`].
@@ -203,6 +224,89 @@ impl Model {
     /// Index of α in the state vector.
     pub fn i_alpha(&self) -> usize {
         self.nu + 1
+    }
+
+    /// Index of β in the state vector.
+    pub fn i_beta(&self) -> usize {
+        self.nu + 2
+    }
+
+    /// Index of the reel rate u₁ in the state vector.
+    pub fn i_reel_rate(&self) -> usize {
+        self.nu + 3
+    }
+
+    /// Index of the first modal rate q̇₁ in the state vector (the ν rates follow).
+    pub fn i_modal_rates(&self) -> usize {
+        self.nu + 4
+    }
+
+    /// Stretched distance from the drum exit to the satellite, y(L) = ℓ + Σ qᵢ sin γᵢ [m].
+    pub fn satellite_distance_m(&self, y: &[f64]) -> f64 {
+        let mut d = y[0];
+        for i in 0..self.nu {
+            d += y[1 + i] * self.sin1[i];
+        }
+        d
+    }
+
+    /// Altitude of the satellite [m], exact for any angles: the satellite is at
+    /// −R **a₃** + y(L) **b₃** from the Earth's centre and **a₃**·**b₃** = cos α cos β, so
+    /// |**R**ₛ| = √(R² − 2R y(L) cos α cos β + y(L)²); minus the (spherical) Earth radius.
+    pub fn satellite_altitude_m(&self, y: &[f64]) -> f64 {
+        let d = self.satellite_distance_m(y);
+        let c = y[self.i_alpha()].cos() * y[self.i_beta()].cos();
+        let r = self.radius;
+        (r * r - 2.0 * r * d * c + d * d).sqrt() - self.params.orbit.earth_radius_m
+    }
+
+    /// Kinetic energy of the axial motion ½ uᵀ M u of u = (u₁, q̇) [J] (the mass matrix is
+    /// constant, docs/model.md §3).
+    pub fn axial_kinetic_energy_j(&self, y: &[f64]) -> f64 {
+        let n = self.nu + 1;
+        let u: Vec<f64> = (0..n).map(|k| y[self.i_reel_rate() + k]).collect();
+        let mut e = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                e += 0.5 * u[i] * self.mass[i * n + j] * u[j];
+            }
+        }
+        e
+    }
+
+    /// Generalized momenta M u of (u₁, q̇) [kg·m/s].
+    pub fn axial_momenta(&self, y: &[f64]) -> Vec<f64> {
+        let n = self.nu + 1;
+        (0..n)
+            .map(|i| {
+                (0..n)
+                    .map(|j| self.mass[i * n + j] * y[self.i_reel_rate() + j])
+                    .sum()
+            })
+            .collect()
+    }
+
+    /// The brake stops the drum at the tether end: an impulse P on the reel coordinate alone
+    /// (M Δu = P e₀, so the modal momenta are unchanged and the modes carry the impact) with P
+    /// chosen so that u₁ = 0 afterwards, and ℓ set to the tether length (the located event lies
+    /// within the event tolerance of it). docs/model.md §4.
+    pub fn apply_drum_stop(&self, y: &mut [f64]) -> DrumStop {
+        let n = self.nu + 1;
+        let iu = self.i_reel_rate();
+        let u1 = y[iu];
+        let m00 = self.minv[0];
+        let impulse = -u1 / m00;
+        for k in 0..n {
+            y[iu + k] += self.minv[k * n] * impulse;
+        }
+        y[iu] = 0.0;
+        y[0] = self.params.tether.length_m;
+        DrumStop {
+            reel_rate_m_per_s: u1,
+            effective_mass_kg: 1.0 / m00,
+            impulse_n_s: impulse,
+            energy_lost_j: 0.5 * u1 * u1 / m00,
+        }
     }
 
     /// Undamped natural frequencies of the longitudinal modes with the drum locked [rad/s]:
@@ -355,7 +459,8 @@ impl Model {
         let l = y[0];
         let q: &[f64; N] = y[1..=nu].try_into().expect("state length");
         let (alpha, beta) = (y[nu + 1], y[nu + 2]);
-        let u1 = if p.drum.locked { 0.0 } else { y[nu + 3] };
+        let locked = p.drum.locked || latches.brake;
+        let u1 = if locked { 0.0 } else { y[nu + 3] };
         let uq: &[f64; N] = y[nu + 4..2 * nu + 4].try_into().expect("state length");
         let (ad, bd) = (y[2 * nu + 4], y[2 * nu + 5]);
 
@@ -608,9 +713,15 @@ impl Model {
             rhs[i + 1] = kin * i3i[i] + gq[i] + qqa[i] + tau * self.sin1a[i] - el;
         }
         let mut acc = [0.0; MAXN];
-        if p.drum.locked {
+        let mut brake_force = 0.0;
+        if locked {
             for i in 0..nu {
                 acc[i + 1] = (0..nu).map(|j| self.minv_locked_a[i][j] * rhs[j + 1]).sum();
+            }
+            if latches.brake {
+                // The u₁ row with u̇₁ = 0: Σ M₀ᵢ q̈ᵢ = rhs₀ + B; the brake carries −B outward.
+                let m_row: f64 = (0..nu).map(|i| self.mass[i + 1] * acc[i + 1]).sum();
+                brake_force = rhs[0] - m_row;
             }
         } else {
             for i in 0..n {
@@ -666,6 +777,8 @@ impl Model {
         out.commanded_length_m = lc;
         out.drum_force_n = drum_force;
         out.distance_m = y_l;
+        out.brake_force_n = brake_force;
+        out.satellite_altitude_m = self.satellite_altitude_m(y);
         if let Some(gf) = gen_forces {
             gf[..n].copy_from_slice(&rhs[..n]);
         }
@@ -681,6 +794,20 @@ impl Model {
             (TensionStation::Exit, TensionModel::Modal) => out.tension_exit_modal_n,
             (TensionStation::Satellite, TensionModel::Modal) => out.tension_sat_modal_n,
         }
+    }
+
+    /// The tensions at the drum exit and at the satellite per `events.tension_model` [N].
+    pub fn station_tensions(&self, out: &Outputs) -> (f64, f64) {
+        match self.params.events.tension_model {
+            TensionModel::Momentum => (out.tension_exit_n, out.tension_sat_n),
+            TensionModel::Modal => (out.tension_exit_modal_n, out.tension_sat_modal_n),
+        }
+    }
+
+    /// The larger of the two station tensions (compared with `tether.breaking_load_n`) [N].
+    pub fn max_station_tension(&self, out: &Outputs) -> f64 {
+        let (a, b) = self.station_tensions(out);
+        a.max(b)
     }
 
     /// A Jacobi-type integral (energy in the orbiting frame) for the locked drum with drag and

@@ -52,6 +52,17 @@ pub enum TensionModel {
     Modal,
 }
 
+/// What happens when the deployed length reaches the tether length while the torque law pays out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TetherEndAction {
+    /// The drum brake stops the reel (an inelastic stop, docs/model.md §4), holds while the
+    /// law would pay out and releases when it commands reel-in; the run goes on.
+    Brake,
+    /// The run ends with outcome `tether_end`.
+    Stop,
+}
+
 /// How the longitudinal modal coordinates start.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -111,6 +122,9 @@ pub struct Tether {
     pub drag_coefficient: f64,
     /// Number of longitudinal modes ν [-]. Range 1..=8.
     pub modes: usize,
+    /// Breaking load [N]: a tension above it at either end ends the run (outcome
+    /// `tether_broken`). Range (0, 1e9].
+    pub breaking_load_n: f64,
 }
 
 /// The reel drum D.
@@ -214,8 +228,13 @@ pub struct Events {
     pub stop_at_slack: bool,
     /// Where slack and the axial switch read the tension.
     pub tension_station: TensionStation,
-    /// How the tension is computed for slack and the axial switch.
+    /// How the tension is computed for slack, the axial switch and the breaking load.
     pub tension_model: TensionModel,
+    /// What the drum does when the whole tether is deployed.
+    pub at_tether_end: TetherEndAction,
+    /// The run ends (outcome `altitude_floor`) when the satellite's altitude falls below this
+    /// [m]. Range [0, orbit altitude).
+    pub min_satellite_altitude_m: f64,
 }
 
 /// Integrator settings.
@@ -261,6 +280,12 @@ pub struct Params {
     /// Integrator.
     pub solver: Solver,
 }
+
+/// Breaking load of the default tether [N]: the Kevlar 29 yarn tensile strength, 2920 MPa
+/// (DuPont, *Kevlar Aramid Fiber Technical Guide*, table of yarn properties), times the solid
+/// 2 mm cross-section π(1 mm)² = 3.1416×10⁻⁶ m² (the section that also gives the default
+/// 4.5 kg/km): 9.17 kN. A [Choice] in docs/model.md §6.
+pub const KEVLAR_2MM_BREAKING_LOAD_N: f64 = 2.92e9 * std::f64::consts::PI * 1.0e-6;
 
 /// A named preset.
 #[derive(Debug, Clone, Copy)]
@@ -345,6 +370,7 @@ impl Params {
                 damping_pa_s: 4.8e10,
                 drag_coefficient: 2.2,
                 modes: 2,
+                breaking_load_n: KEVLAR_2MM_BREAKING_LOAD_N,
             },
             drum: Drum {
                 radius_m: 0.3,
@@ -391,6 +417,8 @@ impl Params {
                 stop_at_slack: true,
                 tension_station: TensionStation::Exit,
                 tension_model: TensionModel::Momentum,
+                at_tether_end: TetherEndAction::Brake,
+                min_satellite_altitude_m: 100.0e3,
             },
             solver: Solver {
                 method: Method::Dopri5,
@@ -637,6 +665,16 @@ impl Params {
             ),
         ];
         checks.push((
+            "tether.breaking_load_n",
+            p.tether.breaking_load_n,
+            RangeKind::OpenClosed(0.0, 1e9),
+        ));
+        checks.push((
+            "events.min_satellite_altitude_m",
+            p.events.min_satellite_altitude_m,
+            RangeKind::ClosedOpen(0.0, p.orbit.altitude_m),
+        ));
+        checks.push((
             "initial.length_m",
             p.initial.length_m,
             RangeKind::OpenClosed(p.events.completion_length_m.max(0.0), p.tether.length_m),
@@ -674,6 +712,7 @@ enum RangeKind {
     Closed(f64, f64),
     Open(f64, f64),
     OpenClosed(f64, f64),
+    ClosedOpen(f64, f64),
 }
 
 impl RangeKind {
@@ -683,6 +722,9 @@ impl RangeKind {
             RangeKind::Open(a, b) => (v > a && v < b, format!("a finite number in ({a}, {b})")),
             RangeKind::OpenClosed(a, b) => {
                 (v > a && v <= b, format!("a finite number in ({a}, {b}]"))
+            }
+            RangeKind::ClosedOpen(a, b) => {
+                (v >= a && v < b, format!("a finite number in [{a}, {b})"))
             }
         };
         if ok && v.is_finite() {
@@ -733,6 +775,7 @@ pub const PARAM_DOCS: &[ParamDoc] = docs! {
     "tether.damping_pa_s", "Pa*s", "Kelvin-Voigt coefficient F (stress = E*strain + F*strain rate), 0..1e13", "F/E = 1 s: about 2.5% damping of mode 1 (range 0.2..5 s, 0.5..12%)";
     "tether.drag_coefficient", "-", "tether normal drag coefficient c_d, 0..5", "free-molecular cylinder with diffuse reflection, 2.0..2.6 (Cook 1965); 2.2";
     "tether.modes", "-", "number of longitudinal modes nu, 1..8", "convergence study in docs/model.md";
+    "tether.breaking_load_n", "N", "breaking load: a tension above it at either end ends the run (outcome tether_broken), (0, 1e9]", "[Choice] Kevlar 29 yarn tensile strength 2920 MPa (DuPont, Kevlar Aramid Fiber Technical Guide) x solid 2 mm section 3.14e-6 m^2 = 9.17 kN (docs/model.md sec. 6)";
     "drum.radius_m", "m", "drum radius r, (0, 10]", "estimate (TSS-class reel); only J/r^2 enters the model";
     "drum.inertia_kg_m2", "kg*m^2", "drum axial inertia J, 0..1e4", "estimate: J/r^2 = 50 kg, range 0..200 kg (the wound tether is already in rho*L)";
     "drum.locked", "", "true: deployed length held (stationkeeping), torque law unused", "false for retrieval";
@@ -766,7 +809,9 @@ pub const PARAM_DOCS: &[ParamDoc] = docs! {
     "events.time_limit_s", "s", "time limit, (0, 1e7]", "40 h";
     "events.stop_at_slack", "", "stop the run at slack (tension <= 0)", "paper: dashed curves end at slack";
     "events.tension_station", "", "exit (drum end) or satellite: where slack and the 2 N switch read the tension", "exit (docs/model.md)";
-    "events.tension_model", "", "momentum (balance of deployed tether + satellite) or modal (strain)", "momentum: converged (docs/model.md)";
+    "events.tension_model", "", "momentum (balance of deployed tether + satellite) or modal (strain); also the tension compared with the breaking load", "momentum: converged (docs/model.md)";
+    "events.at_tether_end", "", "brake (the drum stops when the whole tether is out, holds while the law pays out, releases on reel-in) or stop (end the run, outcome tether_end)", "brake: what a deployer's drum does when it is empty (docs/model.md sec. 4)";
+    "events.min_satellite_altitude_m", "m", "the run ends (outcome altitude_floor) when the satellite's altitude falls below this, [0, orbit altitude)", "[Choice] 100 km, the Karman line (FAI): below it drag heating and orbital decay of the satellite make the model meaningless (docs/model.md sec. 4)";
     "solver.method", "", "dopri5, dop853 or ark436 (IMEX)", "work-precision study in docs/model.md";
     "solver.rtol", "-", "relative tolerance, 1e-14..1e-2", "convergence study in docs/model.md";
     "solver.atol", "-", "absolute tolerance on the scaled state, 1e-16..1", "convergence study in docs/model.md";
@@ -813,5 +858,14 @@ mod tests {
         let mut p = Params::paper_thrust();
         p.initial.length_m = 2.0e5;
         assert_eq!(p.validate().unwrap_err().key, "initial.length_m");
+        let mut p = Params::paper_thrust();
+        p.tether.breaking_load_n = -1.0;
+        assert_eq!(p.validate().unwrap_err().key, "tether.breaking_load_n");
+        let mut p = Params::paper_thrust();
+        p.events.min_satellite_altitude_m = 250.0e3;
+        assert_eq!(
+            p.validate().unwrap_err().key,
+            "events.min_satellite_altitude_m"
+        );
     }
 }

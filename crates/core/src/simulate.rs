@@ -4,41 +4,12 @@
 //! returns a [`Summary`] and, if asked, a [`Trajectory`] sampled at a fixed interval plus every
 //! event.
 
+use crate::extremes::Extremes;
 use crate::model::{Latches, Model, Outputs};
-use crate::ode::{
-    self, AnyStepper, OdeError, OdeSystem, SplitSystem, Stepper, StepperOptions, Tolerances,
-};
-use crate::params::{ParamError, Params};
+use crate::ode::{self, AnyStepper, OdeSystem, SplitSystem, Stepper, StepperOptions, Tolerances};
+pub use crate::outcome::Outcome;
+use crate::params::{ParamError, Params, TetherEndAction};
 use serde::{Deserialize, Serialize};
-
-/// How a retrieval ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Outcome {
-    /// Deployed length reached `events.completion_length_m`.
-    Completed,
-    /// Tension fell to zero (run stopped there).
-    Slack,
-    /// |α| or |β| passed `events.wrapup_limit_rad`.
-    Wrapup,
-    /// `events.time_limit_s` reached first.
-    Timeout,
-    /// Numerical failure (non-finite state, step size underflow, step budget).
-    Failed,
-}
-
-impl Outcome {
-    /// Lower-case name as used in outputs.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Outcome::Completed => "completed",
-            Outcome::Slack => "slack",
-            Outcome::Wrapup => "wrapup",
-            Outcome::Timeout => "timeout",
-            Outcome::Failed => "failed",
-        }
-    }
-}
 
 /// Summary of one retrieval. Times in s, lengths in m, impulses in N·s, tensions in N.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -71,12 +42,26 @@ pub struct Summary {
     pub first_fire_axial_s: Option<f64>,
     /// Deployed length when the tether-aligned thruster first fired [m].
     pub axial_on_length_m: Option<f64>,
-    /// Minimum of the control tension over the accepted steps and events [N].
+    /// Minimum of the control tension over the trajectory [N] (step ends, events and each
+    /// step's midpoint on the dense output, see `extremes.rs`).
     pub min_tension_n: f64,
-    /// Maximum |α| [rad].
+    /// Maximum tension over both stations (drum exit and satellite) [N].
+    pub max_tension_n: f64,
+    /// Maximum |α| over the trajectory [rad].
     pub max_abs_alpha_rad: f64,
-    /// Maximum |β| [rad].
+    /// Maximum |β| over the trajectory [rad].
     pub max_abs_beta_rad: f64,
+    /// Maximum deployed (unstretched) length over the trajectory [m]; never above
+    /// `tether.length_m`.
+    pub max_length_m: f64,
+    /// Minimum satellite altitude over the trajectory [m].
+    pub min_satellite_altitude_m: f64,
+    /// Times the whole tether was deployed (drum stops at the tether end).
+    pub tether_end_count: u64,
+    /// First time the whole tether was deployed [s].
+    pub first_tether_end_s: Option<f64>,
+    /// Kinetic energy lost in the drum brake over all its stops [J].
+    pub brake_energy_lost_j: f64,
     /// Accepted steps.
     pub steps: u64,
     /// Rejected steps.
@@ -101,6 +86,10 @@ pub enum RowKind {
     OutofplaneOn,
     /// Tether-aligned thruster latched on.
     AxialOn,
+    /// The whole tether deployed: the drum brake stopped the reel (or the run ends there).
+    TetherEnd,
+    /// The drum brake released (the torque law commands reel-in).
+    BrakeRelease,
     /// End of the run (its outcome is in the summary).
     End,
 }
@@ -114,6 +103,8 @@ impl RowKind {
             RowKind::InplaneOn => "inplane_on",
             RowKind::OutofplaneOn => "outofplane_on",
             RowKind::AxialOn => "axial_on",
+            RowKind::TetherEnd => "tether_end",
+            RowKind::BrakeRelease => "brake_release",
             RowKind::End => "end",
         }
     }
@@ -152,6 +143,8 @@ impl Trajectory {
             "commanded_length_m",
             "drum_force_n",
             "distance_m",
+            "satellite_altitude_m",
+            "brake_force_n",
             "impulse_total_n_s",
         ]
         .iter()
@@ -207,6 +200,8 @@ impl Trajectory {
             o.commanded_length_m,
             o.drum_force_n,
             o.distance_m,
+            o.satellite_altitude_m,
+            o.brake_force_n,
             y[2 * nu + 6] + y[2 * nu + 7] + y[2 * nu + 8],
         ];
         for (c, v) in vals.iter().enumerate() {
@@ -251,8 +246,8 @@ pub struct ScaledSystem<'a> {
 }
 
 /// Number of remembered evaluations: DOP853 evaluates 3 dense-output stages after its
-/// end-point stage.
-const CACHE_SLOTS: usize = 4;
+/// end-point stage, and the driver evaluates the step midpoint before the step end.
+const CACHE_SLOTS: usize = 5;
 
 #[derive(Clone)]
 struct CacheSlot {
@@ -440,53 +435,168 @@ pub enum SimulateError {
     Param(#[from] ParamError),
 }
 
-const EV_COMPLETE: usize = 0;
-const EV_SLACK: usize = 1;
-const EV_WRAP_A: usize = 2;
-const EV_WRAP_B: usize = 3;
-const EV_IN: usize = 4;
-const EV_OUT: usize = 5;
-const EV_AXIAL: usize = 6;
-const N_EV: usize = 7;
+/// The located events. Each has an event function g ([`event_values`]); the event is a
+/// crossing of g from > 0 to ≤ 0 (for [`Event::TetherEnd`] also from 0 to < 0, as a run may
+/// start with the whole tether out), located on the dense output to `solver.event_tol_s`.
+/// An event that does not apply (a latch already on, a brake already off) has g = 1.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Event {
+    /// Retrieval complete: g = ℓ − `events.completion_length_m`.
+    Completion,
+    /// Slack: g = control tension.
+    Slack,
+    /// In-plane wrap-up: g = `events.wrapup_limit_rad` − |α|.
+    WrapupAlpha,
+    /// Out-of-plane wrap-up: g = `events.wrapup_limit_rad` − |β|.
+    WrapupBeta,
+    /// Whole tether deployed while the brake is off: g = L − ℓ.
+    TetherEnd,
+    /// Brake release while it holds: g = brake force + [`BRAKE_RELEASE_HYSTERESIS_N`].
+    BrakeRelease,
+    /// Satellite below the floor: g = altitude − `events.min_satellite_altitude_m`.
+    AltitudeFloor,
+    /// Tether breaks: g = `tether.breaking_load_n` − max(exit, satellite tension).
+    TetherBreak,
+    /// In-plane thruster latches on: g = α − threshold.
+    InplaneOn,
+    /// Out-of-plane thruster latches on: g = threshold − |β|.
+    OutofplaneOn,
+    /// Tether-aligned thruster latches on: g = control tension − threshold.
+    AxialOn,
+}
 
-/// Event functions g_k (a crossing of zero from above is the event) at physical state y.
+/// Number of [`Event`]s.
+const N_EV: usize = 11;
+
+/// The brake releases once the torque law pulls in at least this much harder than the tether
+/// pulls out [N]: the hysteresis that keeps a hold from chattering (after a release u̇₁ < 0, so
+/// ℓ leaves L before it can come back).
+pub const BRAKE_RELEASE_HYSTERESIS_N: f64 = 1.0;
+
+impl Event {
+    /// Every event, in index order.
+    pub const ALL: [Event; N_EV] = [
+        Event::Completion,
+        Event::Slack,
+        Event::WrapupAlpha,
+        Event::WrapupBeta,
+        Event::TetherEnd,
+        Event::BrakeRelease,
+        Event::AltitudeFloor,
+        Event::TetherBreak,
+        Event::InplaneOn,
+        Event::OutofplaneOn,
+        Event::AxialOn,
+    ];
+
+    fn index(self) -> usize {
+        self as usize
+    }
+
+    /// True when g went from `g0` to `g1` across this event's zero.
+    fn crossed(self, g0: f64, g1: f64) -> bool {
+        (g0 > 0.0 && g1 <= 0.0) || (self == Event::TetherEnd && g0 == 0.0 && g1 < 0.0)
+    }
+}
+
+/// Values of every event function, indexed by [`Event`].
+type EventValues = [f64; N_EV];
+
+/// Event functions at physical state y with the outputs of the model there.
 fn event_values(
     model: &Model,
     latches: &Latches,
     y: &[f64],
     out: &Outputs,
     slack_seen: bool,
-    g: &mut [f64; N_EV],
+    g: &mut EventValues,
 ) {
     let p = &model.params;
-    let nu = model.nu;
     let tension = model.control_tension(out);
-    g[EV_COMPLETE] = y[0] - p.events.completion_length_m;
-    g[EV_SLACK] = if p.events.stop_at_slack || !slack_seen {
-        tension
-    } else {
-        1.0
-    };
-    g[EV_WRAP_A] = p.events.wrapup_limit_rad - y[nu + 1].abs();
-    g[EV_WRAP_B] = p.events.wrapup_limit_rad - y[nu + 2].abs();
-    g[EV_IN] = if p.thrusters.inplane && !latches.inplane {
-        y[nu + 1] - p.thrusters.inplane_threshold_rad
-    } else {
-        1.0
-    };
-    g[EV_OUT] = if p.thrusters.outofplane && !latches.outofplane {
-        p.thrusters.outofplane_threshold_rad - y[nu + 2].abs()
-    } else {
-        1.0
-    };
-    g[EV_AXIAL] = if p.thrusters.axial && latches.axial.is_none() {
-        tension - p.thrusters.axial_tension_threshold_n
-    } else {
-        1.0
-    };
-    if p.drum.locked {
-        g[EV_COMPLETE] = 1.0;
-    }
+    let (alpha, beta) = (y[model.i_alpha()], y[model.i_beta()]);
+    let off = 1.0;
+    let mut set = |e: Event, v: f64| g[e.index()] = v;
+    set(
+        Event::Completion,
+        if p.drum.locked {
+            off
+        } else {
+            y[0] - p.events.completion_length_m
+        },
+    );
+    set(
+        Event::Slack,
+        if p.events.stop_at_slack || !slack_seen {
+            tension
+        } else {
+            off
+        },
+    );
+    set(Event::WrapupAlpha, p.events.wrapup_limit_rad - alpha.abs());
+    set(Event::WrapupBeta, p.events.wrapup_limit_rad - beta.abs());
+    set(
+        Event::TetherEnd,
+        if p.drum.locked || latches.brake {
+            off
+        } else {
+            p.tether.length_m - y[0]
+        },
+    );
+    set(
+        Event::BrakeRelease,
+        if latches.brake {
+            out.brake_force_n + BRAKE_RELEASE_HYSTERESIS_N
+        } else {
+            off
+        },
+    );
+    set(
+        Event::AltitudeFloor,
+        out.satellite_altitude_m - p.events.min_satellite_altitude_m,
+    );
+    set(
+        Event::TetherBreak,
+        p.tether.breaking_load_n - model.max_station_tension(out),
+    );
+    let th = &p.thrusters;
+    set(
+        Event::InplaneOn,
+        if th.inplane && !latches.inplane {
+            alpha - th.inplane_threshold_rad
+        } else {
+            off
+        },
+    );
+    set(
+        Event::OutofplaneOn,
+        if th.outofplane && !latches.outofplane {
+            th.outofplane_threshold_rad - beta.abs()
+        } else {
+            off
+        },
+    );
+    set(
+        Event::AxialOn,
+        if th.axial && latches.axial.is_none() {
+            tension - th.axial_tension_threshold_n
+        } else {
+            off
+        },
+    );
+}
+
+/// Outputs and event values at internal state `yi`; the physical state is left in `yp`.
+fn eval_events(
+    sys: &mut ScaledSystem,
+    t: f64,
+    yi: &[f64],
+    slack_seen: bool,
+    g: &mut EventValues,
+    yp: &mut [f64],
+) {
+    sys.eval_outputs(t, yi);
+    yp.copy_from_slice(&sys.yp);
+    event_values(sys.model, &sys.latches, yp, &sys.out, slack_seen, g);
 }
 
 /// Runs one retrieval.
@@ -501,113 +611,8 @@ pub fn simulate(
 
 /// Runs one retrieval of an already built model.
 pub fn run_model(model: &Model, opts: &RunOptions) -> (Summary, Option<Trajectory>) {
-    let p = &model.params;
-    let nu = model.nu;
-    let n = model.dim();
-    let mut sys = ScaledSystem::new(model);
-    let sopts = StepperOptions {
-        tol: Tolerances {
-            rtol: p.solver.rtol,
-            atol: p.solver.atol,
-        },
-        h_init: None,
-        h_max: p.solver.max_step_s,
-        h_min: 1e-10,
-        max_steps: p.solver.max_steps,
-    };
-    let mut stepper = AnyStepper::new(p.solver.method, n, sopts);
-
-    let y0 = model.initial_state();
-    let mut yi = vec![0.0; n];
-    let mut yp = vec![0.0; n];
-    let mut y_tmp = vec![0.0; n];
-    let mut traj = opts.sample_interval_s.map(|_| Trajectory::new(nu));
-
-    let mut summary = Summary {
-        outcome: Outcome::Timeout,
-        end_time_s: 0.0,
-        retrieval_time_s: None,
-        slack_time_s: None,
-        slack_length_m: None,
-        final_length_m: y0[0],
-        total_impulse_n_s: 0.0,
-        impulse_inplane_n_s: 0.0,
-        impulse_outofplane_n_s: 0.0,
-        impulse_axial_n_s: 0.0,
-        first_fire_inplane_s: None,
-        first_fire_outofplane_s: None,
-        first_fire_axial_s: None,
-        axial_on_length_m: None,
-        min_tension_n: f64::INFINITY,
-        max_abs_alpha_rad: 0.0,
-        max_abs_beta_rad: 0.0,
-        steps: 0,
-        rejected_steps: 0,
-        rhs_evals: 0,
-        error: None,
-    };
-
-    let t_end = p.events.time_limit_s;
-    let mut t = 0.0;
-    sys.to_internal(&y0, &mut yi);
-    let mut g_prev = [0.0; N_EV];
-    let mut g_new = [0.0; N_EV];
-    let mut slack_seen = false;
-
-    // Latches already met at t = 0.
-    let eval_events = |sys: &mut ScaledSystem,
-                       t: f64,
-                       yi: &[f64],
-                       slack_seen: bool,
-                       g: &mut [f64; N_EV],
-                       yp: &mut [f64]| {
-        sys.eval_outputs(t, yi);
-        yp.copy_from_slice(&sys.yp);
-        event_values(sys.model, &sys.latches, yp, &sys.out, slack_seen, g);
-    };
-    eval_events(&mut sys, t, &yi, slack_seen, &mut g_prev, &mut yp);
-    loop {
-        let mut changed = false;
-        if g_prev[EV_IN] <= 0.0 {
-            sys.latches.inplane = true;
-            summary.first_fire_inplane_s = Some(t);
-            changed = true;
-        }
-        if g_prev[EV_OUT] <= 0.0 {
-            sys.latches.outofplane = true;
-            summary.first_fire_outofplane_s = Some(t);
-            changed = true;
-        }
-        if g_prev[EV_AXIAL] <= 0.0 {
-            sys.latches.axial = Some((t, yp[0]));
-            summary.first_fire_axial_s = Some(t);
-            summary.axial_on_length_m = Some(yp[0]);
-            changed = true;
-        }
-        if !changed {
-            break;
-        }
-        eval_events(&mut sys, t, &yi, slack_seen, &mut g_prev, &mut yp);
-    }
-    track(&mut summary, model, &yp, &sys.out);
-    if let Some(tr) = traj.as_mut() {
-        tr.push(RowKind::Start, t, &yp, &sys.out);
-    }
-    let dt_sample = opts.sample_interval_s.unwrap_or(f64::INFINITY);
-    let mut next_sample = dt_sample;
-
-    // Immediate termination checks at t = 0.
-    let mut terminal: Option<(Outcome, f64)> = None;
-    if g_prev[EV_SLACK] <= 0.0 && p.events.stop_at_slack {
-        terminal = Some((Outcome::Slack, 0.0));
-    }
-    if g_prev[EV_WRAP_A] <= 0.0 || g_prev[EV_WRAP_B] <= 0.0 {
-        terminal = Some((Outcome::Wrapup, 0.0));
-    }
-
-    stepper.reset(&mut sys, t, &yi);
-    let t_tol = p.solver.event_tol_s;
-
+    let mut d = Driver::new(model, opts);
+    let mut terminal = d.start();
     let wall_start = std::time::Instant::now();
     let mut steps_since_check = 0u32;
     while terminal.is_none() {
@@ -616,164 +621,471 @@ pub fn run_model(model: &Model, opts: &RunOptions) -> (Summary, Option<Trajector
             if steps_since_check >= 256 {
                 steps_since_check = 0;
                 if wall_start.elapsed().as_secs_f64() > limit {
-                    summary.outcome = Outcome::Failed;
-                    summary.error = Some(format!(
-                        "wall-clock limit of {limit} s reached at t = {t} s"
-                    ));
-                    summary.end_time_s = t;
+                    let msg = format!("wall-clock limit of {limit} s reached at t = {} s", d.t);
+                    d.fail(d.t, msg);
                     break;
                 }
             }
         }
-        let res: Result<(), OdeError> = stepper.step(&mut sys, t_end);
-        if let Err(e) = res {
-            summary.outcome = Outcome::Failed;
-            summary.error = Some(e.to_string());
-            summary.end_time_s = t;
-            break;
-        }
-        let (t_prev_step, t_new) = (
-            Stepper::<ScaledSystem>::t_prev(&stepper),
-            Stepper::<ScaledSystem>::t(&stepper),
-        );
-        yi.copy_from_slice(Stepper::<ScaledSystem>::y(&stepper));
-        if yi.iter().any(|v| !v.is_finite()) {
-            summary.outcome = Outcome::Failed;
-            summary.error = Some(format!("non-finite state at t = {t_new} s"));
-            summary.end_time_s = t_new;
-            break;
-        }
-        eval_events(&mut sys, t_new, &yi, slack_seen, &mut g_new, &mut yp);
-
-        // Earliest crossing among the events (from > 0 to <= 0).
-        let mut first: Option<(usize, f64)> = None;
-        for k in 0..N_EV {
-            if g_prev[k] > 0.0 && g_new[k] <= 0.0 {
-                let (a, b, ga) = (t_prev_step, t_new, g_prev[k]);
-                let gb = g_new[k];
-                let root = {
-                    let mut f = |tt: f64| -> f64 {
-                        Stepper::<ScaledSystem>::interpolate(&stepper, tt, &mut y_tmp);
-                        let mut gg = [0.0; N_EV];
-                        eval_events(&mut sys, tt, &y_tmp, slack_seen, &mut gg, &mut yp);
-                        gg[k]
-                    };
-                    ode::root::illinois(&mut f, a, ga, b, gb, t_tol)
-                };
-                if first.map_or(true, |(_, tf)| root < tf) {
-                    first = Some((k, root));
-                }
-            }
-        }
-
-        // Samples up to the event or the step end.
-        let t_upto = first.map_or(t_new, |(_, tr)| tr);
-        if let Some(tr) = traj.as_mut() {
-            while next_sample <= t_upto {
-                Stepper::<ScaledSystem>::interpolate(&stepper, next_sample, &mut y_tmp);
-                let mut gg = [0.0; N_EV];
-                eval_events(&mut sys, next_sample, &y_tmp, slack_seen, &mut gg, &mut yp);
-                tr.push(RowKind::Sample, next_sample, &yp, &sys.out);
-                next_sample += dt_sample;
-            }
-        }
-
-        match first {
-            None => {
-                t = t_new;
-                g_prev = g_new;
-                eval_events(&mut sys, t, &yi, slack_seen, &mut g_prev, &mut yp);
-                track(&mut summary, model, &yp, &sys.out);
-                if t >= t_end {
-                    terminal = Some((Outcome::Timeout, t));
-                }
-            }
-            Some((k, tr)) => {
-                Stepper::<ScaledSystem>::interpolate(&stepper, tr, &mut yi);
-                t = tr;
-                eval_events(&mut sys, t, &yi, slack_seen, &mut g_prev, &mut yp);
-                track(&mut summary, model, &yp, &sys.out);
-                match k {
-                    EV_COMPLETE => {
-                        summary.retrieval_time_s = Some(t);
-                        terminal = Some((Outcome::Completed, t));
-                    }
-                    EV_SLACK => {
-                        if summary.slack_time_s.is_none() {
-                            summary.slack_time_s = Some(t);
-                            summary.slack_length_m = Some(yp[0]);
-                        }
-                        slack_seen = true;
-                        if p.events.stop_at_slack {
-                            terminal = Some((Outcome::Slack, t));
-                        }
-                    }
-                    EV_WRAP_A | EV_WRAP_B => terminal = Some((Outcome::Wrapup, t)),
-                    _ => {
-                        let kind = match k {
-                            EV_IN => {
-                                sys.latches.inplane = true;
-                                summary.first_fire_inplane_s = Some(t);
-                                RowKind::InplaneOn
-                            }
-                            EV_OUT => {
-                                sys.latches.outofplane = true;
-                                summary.first_fire_outofplane_s = Some(t);
-                                RowKind::OutofplaneOn
-                            }
-                            _ => {
-                                sys.latches.axial = Some((t, yp[0]));
-                                summary.first_fire_axial_s = Some(t);
-                                summary.axial_on_length_m = Some(yp[0]);
-                                RowKind::AxialOn
-                            }
-                        };
-                        eval_events(&mut sys, t, &yi, slack_seen, &mut g_prev, &mut yp);
-                        if let Some(trj) = traj.as_mut() {
-                            trj.push(kind, t, &yp, &sys.out);
-                        }
-                        stepper.reset(&mut sys, t, &yi);
-                    }
-                }
+        match d.stepper.step(&mut d.sys, model.params.events.time_limit_s) {
+            Ok(()) => terminal = d.after_step(),
+            Err(e) => {
+                d.fail(d.t, e.to_string());
+                break;
             }
         }
     }
-
-    if let Some((outcome, tt)) = terminal {
-        summary.outcome = outcome;
-        summary.end_time_s = tt;
-    }
-    // Final state.
-    let mut d = vec![0.0; n];
-    sys.rhs(summary.end_time_s, &yi, &mut d);
-    sys.to_physical(&yi, &mut yp);
-    if let Some(tr) = traj.as_mut() {
-        if summary.outcome != Outcome::Failed || yp.iter().all(|v| v.is_finite()) {
-            tr.push(RowKind::End, summary.end_time_s, &yp, &sys.out);
-        }
-    }
-    summary.final_length_m = yp[0];
-    summary.impulse_inplane_n_s = yp[2 * nu + 6];
-    summary.impulse_outofplane_n_s = yp[2 * nu + 7];
-    summary.impulse_axial_n_s = yp[2 * nu + 8];
-    summary.total_impulse_n_s =
-        summary.impulse_inplane_n_s + summary.impulse_outofplane_n_s + summary.impulse_axial_n_s;
-    let stats = Stepper::<ScaledSystem>::stats(&stepper);
-    summary.steps = stats.steps;
-    summary.rejected_steps = stats.rejected;
-    summary.rhs_evals = sys.evals;
-    if !summary.min_tension_n.is_finite() {
-        summary.min_tension_n = f64::NAN;
-    }
-    (summary, traj)
+    d.finish(terminal)
 }
 
-fn track(s: &mut Summary, model: &Model, yp: &[f64], out: &Outputs) {
-    let nu = model.nu;
-    let tension = model.control_tension(out);
-    if tension.is_finite() {
-        s.min_tension_n = s.min_tension_n.min(tension);
+/// The state of one run between steps.
+struct Driver<'m> {
+    model: &'m Model,
+    sys: ScaledSystem<'m>,
+    stepper: AnyStepper,
+    summary: Summary,
+    ext: Extremes,
+    traj: Option<Trajectory>,
+    slack_seen: bool,
+    /// Time of `yi` [s].
+    t: f64,
+    /// Internal state at `t`.
+    yi: Vec<f64>,
+    /// Physical state scratch (the last evaluated point).
+    yp: Vec<f64>,
+    /// Internal state scratch for interpolation.
+    y_tmp: Vec<f64>,
+    /// Event values at `t`.
+    g_prev: EventValues,
+    dt_sample: f64,
+    next_sample: f64,
+}
+
+impl<'m> Driver<'m> {
+    fn new(model: &'m Model, opts: &RunOptions) -> Self {
+        let p = &model.params;
+        let n = model.dim();
+        let sopts = StepperOptions {
+            tol: Tolerances {
+                rtol: p.solver.rtol,
+                atol: p.solver.atol,
+            },
+            h_init: None,
+            h_max: p.solver.max_step_s,
+            h_min: 1e-10,
+            max_steps: p.solver.max_steps,
+        };
+        let dt_sample = opts.sample_interval_s.unwrap_or(f64::INFINITY);
+        Driver {
+            model,
+            sys: ScaledSystem::new(model),
+            stepper: AnyStepper::new(p.solver.method, n, sopts),
+            summary: empty_summary(p.initial.length_m),
+            ext: Extremes::default(),
+            traj: opts.sample_interval_s.map(|_| Trajectory::new(model.nu)),
+            slack_seen: false,
+            t: 0.0,
+            yi: vec![0.0; n],
+            yp: vec![0.0; n],
+            y_tmp: vec![0.0; n],
+            g_prev: [0.0; N_EV],
+            dt_sample,
+            next_sample: dt_sample,
+        }
     }
-    s.max_abs_alpha_rad = s.max_abs_alpha_rad.max(yp[nu + 1].abs());
-    s.max_abs_beta_rad = s.max_abs_beta_rad.max(yp[nu + 2].abs());
+
+    /// Re-evaluates the event values at (`t`, `yi`) after a latch or state change.
+    fn refresh(&mut self) {
+        eval_events(
+            &mut self.sys,
+            self.t,
+            &self.yi,
+            self.slack_seen,
+            &mut self.g_prev,
+            &mut self.yp,
+        );
+    }
+
+    fn g(&self, e: Event) -> f64 {
+        self.g_prev[e.index()]
+    }
+
+    /// The initial state, the latches and the drum brake already met at t = 0, the start row
+    /// and the immediate terminations.
+    fn start(&mut self) -> Option<(Outcome, f64)> {
+        let y0 = self.model.initial_state();
+        self.sys.to_internal(&y0, &mut self.yi);
+        self.refresh();
+        loop {
+            let mut changed = false;
+            for e in [Event::InplaneOn, Event::OutofplaneOn, Event::AxialOn] {
+                if self.g(e) <= 0.0 {
+                    self.latch(e);
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+            self.refresh();
+        }
+        self.ext.track(self.model, &self.yp, &self.sys.out);
+        self.push_row(RowKind::Start);
+        let p = &self.model.params;
+        if self.g(Event::Slack) <= 0.0 && p.events.stop_at_slack {
+            return Some((Outcome::Slack, 0.0));
+        }
+        if self.g(Event::WrapupAlpha) <= 0.0 || self.g(Event::WrapupBeta) <= 0.0 {
+            return Some((Outcome::Wrapup, 0.0));
+        }
+        if let Some(o) = self.floor_or_break() {
+            return Some((o, 0.0));
+        }
+        if self.g(Event::TetherEnd) <= 0.0 && self.paying_out_at_start() {
+            if let Some(o) = self.tether_end() {
+                return Some((o, 0.0));
+            }
+        }
+        self.stepper.reset(&mut self.sys, self.t, &self.yi);
+        None
+    }
+
+    /// Altitude floor or breaking load already passed at the current point.
+    fn floor_or_break(&self) -> Option<Outcome> {
+        if self.g(Event::AltitudeFloor) <= 0.0 {
+            Some(Outcome::AltitudeFloor)
+        } else if self.g(Event::TetherBreak) <= 0.0 {
+            Some(Outcome::TetherBroken)
+        } else {
+            None
+        }
+    }
+
+    /// At t = 0 with the whole tether out: is the reel paying out (u₁ > 0, or u₁ = 0 and
+    /// u̇₁ ≥ 0)? Then the brake engages at once.
+    fn paying_out_at_start(&mut self) -> bool {
+        let iu = self.model.i_reel_rate();
+        let mut dy = vec![0.0; self.yi.len()];
+        self.sys.rhs(self.t, &self.yi, &mut dy);
+        let u1 = self.yi[iu];
+        u1 > 0.0 || (u1 == 0.0 && dy[iu] >= 0.0)
+    }
+
+    fn fail(&mut self, t: f64, msg: String) {
+        self.summary.outcome = Outcome::Failed;
+        self.summary.error = Some(msg);
+        self.summary.end_time_s = t;
+    }
+
+    fn push_row(&mut self, kind: RowKind) {
+        if let Some(tr) = self.traj.as_mut() {
+            tr.push(kind, self.t, &self.yp, &self.sys.out);
+        }
+    }
+
+    /// Processes one accepted step: event search on the step's dense output (its two ends and
+    /// its midpoint), interior extremes, trajectory samples, then the earliest event.
+    fn after_step(&mut self) -> Option<(Outcome, f64)> {
+        let a = Stepper::<ScaledSystem>::t_prev(&self.stepper);
+        let b = Stepper::<ScaledSystem>::t(&self.stepper);
+        self.yi
+            .copy_from_slice(Stepper::<ScaledSystem>::y(&self.stepper));
+        if self.yi.iter().any(|v| !v.is_finite()) {
+            self.fail(b, format!("non-finite state at t = {b} s"));
+            return None;
+        }
+        // The midpoint first, so that the step end (evaluated by the stepper itself) is still
+        // in the evaluation cache afterwards.
+        let tm = 0.5 * (a + b);
+        let mut g_mid = [0.0; N_EV];
+        Stepper::<ScaledSystem>::interpolate(&self.stepper, tm, &mut self.y_tmp);
+        eval_events(
+            &mut self.sys,
+            tm,
+            &self.y_tmp,
+            self.slack_seen,
+            &mut g_mid,
+            &mut self.yp,
+        );
+        let out_mid = self.sys.out;
+        let mut g_end = [0.0; N_EV];
+        eval_events(
+            &mut self.sys,
+            b,
+            &self.yi,
+            self.slack_seen,
+            &mut g_end,
+            &mut self.yp,
+        );
+        let first = self.earliest_event([(a, self.g_prev), (tm, g_mid), (b, g_end)]);
+        let t_upto = first.map_or(b, |(_, tr)| tr);
+        self.track_interior(a, b, t_upto, &out_mid);
+        self.take_samples(t_upto);
+        match first {
+            None => {
+                self.t = b;
+                self.refresh();
+                self.ext.track(self.model, &self.yp, &self.sys.out);
+                (self.t >= self.model.params.events.time_limit_s).then_some((Outcome::Timeout, b))
+            }
+            Some((e, tr)) => self.at_event(e, tr),
+        }
+    }
+
+    /// The earliest event crossing among the sub-intervals of the step, located by root finding
+    /// on the dense output.
+    fn earliest_event(&mut self, pts: [(f64, EventValues); 3]) -> Option<(Event, f64)> {
+        let mut first: Option<(Event, f64)> = None;
+        for e in Event::ALL {
+            let k = e.index();
+            let bracket = pts
+                .windows(2)
+                .find(|w| e.crossed(w[0].1[k], w[1].1[k]))
+                .map(|w| (w[0].0, w[0].1[k], w[1].0, w[1].1[k]));
+            let Some((lo, glo, hi, ghi)) = bracket else {
+                continue;
+            };
+            if first.is_some_and(|(_, tf)| tf <= lo) {
+                continue;
+            }
+            let root = self.locate(k, lo, glo, hi, ghi);
+            if first.map_or(true, |(_, tf)| root < tf) {
+                first = Some((e, root));
+            }
+        }
+        first
+    }
+
+    fn locate(&mut self, k: usize, lo: f64, glo: f64, hi: f64, ghi: f64) -> f64 {
+        let (stepper, sys, y_tmp, yp) =
+            (&self.stepper, &mut self.sys, &mut self.y_tmp, &mut self.yp);
+        let slack_seen = self.slack_seen;
+        let f = |tt: f64| -> f64 {
+            Stepper::<ScaledSystem>::interpolate(stepper, tt, y_tmp);
+            let mut gg = [0.0; N_EV];
+            eval_events(sys, tt, y_tmp, slack_seen, &mut gg, yp);
+            gg[k]
+        };
+        ode::root::illinois(f, lo, glo, hi, ghi, self.model.params.solver.event_tol_s)
+    }
+
+    /// State-only extremes at ¼, ½ and ¾ of the step and the tensions at its midpoint, for the
+    /// points before `t_upto` (the first event, or the step end).
+    fn track_interior(&mut self, a: f64, b: f64, t_upto: f64, out_mid: &Outputs) {
+        for frac in [0.25, 0.5, 0.75] {
+            let ts = a + frac * (b - a);
+            if ts >= t_upto {
+                break;
+            }
+            Stepper::<ScaledSystem>::interpolate(&self.stepper, ts, &mut self.y_tmp);
+            self.sys.to_physical(&self.y_tmp, &mut self.yp);
+            self.ext.track_state(self.model, &self.yp);
+            if frac == 0.5 {
+                self.ext.track_outputs(self.model, out_mid);
+            }
+        }
+    }
+
+    /// Trajectory samples up to `t_upto`.
+    fn take_samples(&mut self, t_upto: f64) {
+        let Some(tr) = self.traj.as_mut() else {
+            return;
+        };
+        while self.next_sample <= t_upto {
+            let ts = self.next_sample;
+            Stepper::<ScaledSystem>::interpolate(&self.stepper, ts, &mut self.y_tmp);
+            let mut gg = [0.0; N_EV];
+            eval_events(
+                &mut self.sys,
+                ts,
+                &self.y_tmp,
+                self.slack_seen,
+                &mut gg,
+                &mut self.yp,
+            );
+            tr.push(RowKind::Sample, ts, &self.yp, &self.sys.out);
+            self.next_sample += self.dt_sample;
+        }
+    }
+
+    /// Moves to the located event at `tr` and acts on it.
+    fn at_event(&mut self, e: Event, tr: f64) -> Option<(Outcome, f64)> {
+        Stepper::<ScaledSystem>::interpolate(&self.stepper, tr, &mut self.yi);
+        self.t = tr;
+        self.refresh();
+        if e != Event::TetherEnd {
+            self.ext.track(self.model, &self.yp, &self.sys.out);
+        }
+        let terminal = match e {
+            Event::Completion => {
+                self.summary.retrieval_time_s = Some(tr);
+                Some(Outcome::Completed)
+            }
+            Event::Slack => {
+                if self.summary.slack_time_s.is_none() {
+                    self.summary.slack_time_s = Some(tr);
+                    self.summary.slack_length_m = Some(self.yp[0]);
+                }
+                self.slack_seen = true;
+                self.model
+                    .params
+                    .events
+                    .stop_at_slack
+                    .then_some(Outcome::Slack)
+            }
+            Event::WrapupAlpha | Event::WrapupBeta => Some(Outcome::Wrapup),
+            Event::AltitudeFloor => Some(Outcome::AltitudeFloor),
+            Event::TetherBreak => Some(Outcome::TetherBroken),
+            Event::TetherEnd => self.tether_end(),
+            Event::BrakeRelease => {
+                self.release_brake();
+                None
+            }
+            Event::InplaneOn | Event::OutofplaneOn | Event::AxialOn => {
+                self.latch(e);
+                self.refresh();
+                self.push_row(match e {
+                    Event::InplaneOn => RowKind::InplaneOn,
+                    Event::OutofplaneOn => RowKind::OutofplaneOn,
+                    _ => RowKind::AxialOn,
+                });
+                None
+            }
+        };
+        // Slack that does not stop the run changes nothing in the right-hand side: the stepper
+        // goes on from its own step end.
+        if terminal.is_none() && e != Event::Slack {
+            self.stepper.reset(&mut self.sys, self.t, &self.yi);
+        }
+        terminal.map(|o| (o, tr))
+    }
+
+    /// Switches a thruster latch on at the current point.
+    fn latch(&mut self, e: Event) {
+        let t = self.t;
+        match e {
+            Event::InplaneOn => {
+                self.sys.latches.inplane = true;
+                self.summary.first_fire_inplane_s = Some(t);
+            }
+            Event::OutofplaneOn => {
+                self.sys.latches.outofplane = true;
+                self.summary.first_fire_outofplane_s = Some(t);
+            }
+            _ => {
+                self.sys.latches.axial = Some((t, self.yp[0]));
+                self.summary.first_fire_axial_s = Some(t);
+                self.summary.axial_on_length_m = Some(self.yp[0]);
+            }
+        }
+    }
+
+    /// The whole tether is out at the current point: end the run (`stop`) or stop the drum
+    /// with the brake (`brake`), releasing it at once if the law already commands reel-in.
+    fn tether_end(&mut self) -> Option<Outcome> {
+        let model = self.model;
+        self.summary.tether_end_count += 1;
+        self.summary.first_tether_end_s.get_or_insert(self.t);
+        self.sys.to_physical(&self.yi, &mut self.yp);
+        match model.params.events.at_tether_end {
+            TetherEndAction::Stop => {
+                // The located point lies within the event tolerance past the end.
+                self.yp[0] = self.yp[0].min(model.params.tether.length_m);
+                self.sys.to_internal(&self.yp, &mut self.yi);
+                self.refresh();
+                self.ext.track(model, &self.yp, &self.sys.out);
+                Some(Outcome::TetherEnd)
+            }
+            TetherEndAction::Brake => {
+                let stop = model.apply_drum_stop(&mut self.yp);
+                self.summary.brake_energy_lost_j += stop.energy_lost_j;
+                self.sys.to_internal(&self.yp, &mut self.yi);
+                self.sys.latches.brake = true;
+                self.refresh();
+                self.ext.track(model, &self.yp, &self.sys.out);
+                self.push_row(RowKind::TetherEnd);
+                if self.g(Event::BrakeRelease) <= 0.0 {
+                    self.release_brake();
+                }
+                // The impact load may break the tether or the stop may end the run at once.
+                self.floor_or_break()
+            }
+        }
+    }
+
+    fn release_brake(&mut self) {
+        self.sys.latches.brake = false;
+        self.refresh();
+        self.push_row(RowKind::BrakeRelease);
+    }
+
+    /// The final row and the summary's totals.
+    fn finish(mut self, terminal: Option<(Outcome, f64)>) -> (Summary, Option<Trajectory>) {
+        let nu = self.model.nu;
+        if let Some((outcome, tt)) = terminal {
+            self.summary.outcome = outcome;
+            self.summary.end_time_s = tt;
+        }
+        let s = &mut self.summary;
+        let mut d = vec![0.0; self.yi.len()];
+        self.sys.rhs(s.end_time_s, &self.yi, &mut d);
+        self.sys.to_physical(&self.yi, &mut self.yp);
+        let yp = &self.yp;
+        if let Some(tr) = self.traj.as_mut() {
+            if s.outcome != Outcome::Failed || yp.iter().all(|v| v.is_finite()) {
+                tr.push(RowKind::End, s.end_time_s, yp, &self.sys.out);
+            }
+        }
+        s.final_length_m = yp[0];
+        s.impulse_inplane_n_s = yp[2 * nu + 6];
+        s.impulse_outofplane_n_s = yp[2 * nu + 7];
+        s.impulse_axial_n_s = yp[2 * nu + 8];
+        s.total_impulse_n_s =
+            s.impulse_inplane_n_s + s.impulse_outofplane_n_s + s.impulse_axial_n_s;
+        let stats = Stepper::<ScaledSystem>::stats(&self.stepper);
+        s.steps = stats.steps;
+        s.rejected_steps = stats.rejected;
+        s.rhs_evals = self.sys.evals;
+        let x = &self.ext;
+        s.min_tension_n = Extremes::finite_or_nan(x.min_tension_n);
+        s.max_tension_n = Extremes::finite_or_nan(x.max_tension_n);
+        s.max_abs_alpha_rad = x.max_abs_alpha_rad;
+        s.max_abs_beta_rad = x.max_abs_beta_rad;
+        s.max_length_m = Extremes::finite_or_nan(x.max_length_m);
+        s.min_satellite_altitude_m = Extremes::finite_or_nan(x.min_satellite_altitude_m);
+        (self.summary, self.traj)
+    }
+}
+
+/// A summary before the run: outcome `timeout` until something ends it.
+fn empty_summary(length_m: f64) -> Summary {
+    Summary {
+        outcome: Outcome::Timeout,
+        end_time_s: 0.0,
+        retrieval_time_s: None,
+        slack_time_s: None,
+        slack_length_m: None,
+        final_length_m: length_m,
+        total_impulse_n_s: 0.0,
+        impulse_inplane_n_s: 0.0,
+        impulse_outofplane_n_s: 0.0,
+        impulse_axial_n_s: 0.0,
+        first_fire_inplane_s: None,
+        first_fire_outofplane_s: None,
+        first_fire_axial_s: None,
+        axial_on_length_m: None,
+        min_tension_n: f64::NAN,
+        max_tension_n: f64::NAN,
+        max_abs_alpha_rad: 0.0,
+        max_abs_beta_rad: 0.0,
+        max_length_m: length_m,
+        min_satellite_altitude_m: f64::NAN,
+        tether_end_count: 0,
+        first_tether_end_s: None,
+        brake_energy_lost_j: 0.0,
+        steps: 0,
+        rejected_steps: 0,
+        rhs_evals: 0,
+        error: None,
+    }
 }

@@ -21,6 +21,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run one retrieval and print its summary.
+    #[command(after_long_help = tether_core::outcomes_help())]
     Simulate(SimulateArgs),
     /// Print the full resolved parameter file as commented TOML.
     Config(ParamArgs),

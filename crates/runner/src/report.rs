@@ -42,8 +42,26 @@ pub fn summary_table(s: &Summary) -> String {
             opt(s.axial_on_length_m, "km", 1000.0, 3),
         ),
         ("min tension", format!("{:.3} N", s.min_tension_n)),
+        ("max tension", format!("{:.3} N", s.max_tension_n)),
         ("max |alpha|", format!("{:.4} rad", s.max_abs_alpha_rad)),
         ("max |beta|", format!("{:.4} rad", s.max_abs_beta_rad)),
+        ("max length", format!("{:.3} km", s.max_length_m / 1000.0)),
+        (
+            "min sat. altitude",
+            format!("{:.3} km", s.min_satellite_altitude_m / 1000.0),
+        ),
+        (
+            "tether end",
+            match s.first_tether_end_s {
+                Some(t) => format!(
+                    "{} stop(s), first at {:.4} h; {:.3} J lost in the brake",
+                    s.tether_end_count,
+                    t / 3600.0,
+                    s.brake_energy_lost_j
+                ),
+                None => "-".to_string(),
+            },
+        ),
         (
             "steps",
             format!("{} accepted, {} rejected", s.steps, s.rejected_steps),

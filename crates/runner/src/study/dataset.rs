@@ -23,30 +23,101 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use tether_core::{Outcome, Summary, Trajectory};
 
-/// The result columns after the inputs, with their types (all nullable except `outcome`).
-pub const OUTPUT_COLUMNS: &[(&str, DataType)] = &[
-    ("outcome", DataType::Utf8),
-    ("slack", DataType::Boolean),
-    ("slack_time_s", DataType::Float64),
-    ("slack_length_m", DataType::Float64),
-    ("retrieval_time_s", DataType::Float64),
-    ("end_time_s", DataType::Float64),
-    ("final_length_m", DataType::Float64),
-    ("total_impulse_n_s", DataType::Float64),
-    ("impulse_inplane_n_s", DataType::Float64),
-    ("impulse_outofplane_n_s", DataType::Float64),
-    ("impulse_axial_n_s", DataType::Float64),
-    ("min_tension_n", DataType::Float64),
-    ("max_abs_alpha_rad", DataType::Float64),
-    ("max_abs_beta_rad", DataType::Float64),
-    ("first_fire_inplane_s", DataType::Float64),
-    ("first_fire_outofplane_s", DataType::Float64),
-    ("first_fire_axial_s", DataType::Float64),
-    ("axial_on_length_m", DataType::Float64),
-    ("steps", DataType::UInt64),
-    ("rejected_steps", DataType::UInt64),
-    ("rhs_evals", DataType::UInt64),
-    ("error", DataType::Utf8),
+/// How a result column is read from a finished case.
+#[derive(Clone, Copy)]
+pub enum Getter {
+    /// Text from the row (null when None).
+    Text(fn(&CaseRow) -> Option<&str>),
+    /// A flag of the summary (null when the case did not start).
+    Flag(fn(&Summary) -> bool),
+    /// A real of the summary (null when None, not finite, or the case did not start).
+    Real(fn(&Summary) -> Option<f64>),
+    /// A count of the summary (null when the case did not start).
+    Count(fn(&Summary) -> u64),
+}
+
+impl Getter {
+    /// Arrow type of the column.
+    pub fn data_type(&self) -> DataType {
+        match self {
+            Getter::Text(_) => DataType::Utf8,
+            Getter::Flag(_) => DataType::Boolean,
+            Getter::Real(_) => DataType::Float64,
+            Getter::Count(_) => DataType::UInt64,
+        }
+    }
+}
+
+/// One result column: its name and how it is read (all nullable except `outcome`).
+#[derive(Clone, Copy)]
+pub struct OutputColumn {
+    /// Column name (SI unit suffix).
+    pub name: &'static str,
+    /// Reader.
+    pub get: Getter,
+}
+
+const fn col(name: &'static str, get: Getter) -> OutputColumn {
+    OutputColumn { name, get }
+}
+
+/// The result columns after the inputs, in order: the one table the schema and the batches are
+/// built from. Which of them are null for each outcome: `tether_core::OUTCOMES`.
+pub const OUTPUT_COLUMNS: &[OutputColumn] = &[
+    col("outcome", Getter::Text(|r| Some(r.outcome()))),
+    col("slack", Getter::Flag(|s| s.slack_time_s.is_some())),
+    col("slack_time_s", Getter::Real(|s| s.slack_time_s)),
+    col("slack_length_m", Getter::Real(|s| s.slack_length_m)),
+    col("retrieval_time_s", Getter::Real(|s| s.retrieval_time_s)),
+    col("end_time_s", Getter::Real(|s| Some(s.end_time_s))),
+    col("final_length_m", Getter::Real(|s| Some(s.final_length_m))),
+    col(
+        "total_impulse_n_s",
+        Getter::Real(|s| Some(s.total_impulse_n_s)),
+    ),
+    col(
+        "impulse_inplane_n_s",
+        Getter::Real(|s| Some(s.impulse_inplane_n_s)),
+    ),
+    col(
+        "impulse_outofplane_n_s",
+        Getter::Real(|s| Some(s.impulse_outofplane_n_s)),
+    ),
+    col(
+        "impulse_axial_n_s",
+        Getter::Real(|s| Some(s.impulse_axial_n_s)),
+    ),
+    col("min_tension_n", Getter::Real(|s| Some(s.min_tension_n))),
+    col("max_tension_n", Getter::Real(|s| Some(s.max_tension_n))),
+    col(
+        "max_abs_alpha_rad",
+        Getter::Real(|s| Some(s.max_abs_alpha_rad)),
+    ),
+    col(
+        "max_abs_beta_rad",
+        Getter::Real(|s| Some(s.max_abs_beta_rad)),
+    ),
+    col("max_length_m", Getter::Real(|s| Some(s.max_length_m))),
+    col(
+        "min_satellite_altitude_m",
+        Getter::Real(|s| Some(s.min_satellite_altitude_m)),
+    ),
+    col("tether_end_count", Getter::Count(|s| s.tether_end_count)),
+    col("first_tether_end_s", Getter::Real(|s| s.first_tether_end_s)),
+    col(
+        "first_fire_inplane_s",
+        Getter::Real(|s| s.first_fire_inplane_s),
+    ),
+    col(
+        "first_fire_outofplane_s",
+        Getter::Real(|s| s.first_fire_outofplane_s),
+    ),
+    col("first_fire_axial_s", Getter::Real(|s| s.first_fire_axial_s)),
+    col("axial_on_length_m", Getter::Real(|s| s.axial_on_length_m)),
+    col("steps", Getter::Count(|s| s.steps)),
+    col("rejected_steps", Getter::Count(|s| s.rejected_steps)),
+    col("rhs_evals", Getter::Count(|s| s.rhs_evals)),
+    col("error", Getter::Text(|r| r.error.as_deref())),
 ];
 
 /// One finished case.
@@ -75,7 +146,13 @@ impl CaseRow {
     }
     /// True for a failed case.
     pub fn failed(&self) -> bool {
-        self.outcome() == "failed"
+        self.outcome() == Outcome::Failed.as_str()
+    }
+    /// True for a completed retrieval.
+    pub fn completed(&self) -> bool {
+        self.summary
+            .as_ref()
+            .is_some_and(|s| s.outcome == Outcome::Completed)
     }
     /// True when the tension went slack.
     pub fn slack(&self) -> bool {
@@ -104,8 +181,8 @@ pub fn cases_schema(study: &Study) -> Arc<Schema> {
     for c in study.inputs() {
         f.push(Field::new(&c.column, input_type(c.kind), false));
     }
-    for (name, t) in OUTPUT_COLUMNS {
-        f.push(Field::new(*name, t.clone(), *name != "outcome"));
+    for c in OUTPUT_COLUMNS {
+        f.push(Field::new(c.name, c.get.data_type(), c.name != "outcome"));
     }
     Arc::new(Schema::new(f))
 }
@@ -144,55 +221,44 @@ pub fn cases_batch(study: &Study, rows: &[CaseRow]) -> Result<RecordBatch> {
         };
         cols.push(a);
     }
-    cols.push(Arc::new(StringArray::from_iter_values(
-        rows.iter().map(|r| r.outcome()),
-    )));
-    let mut slack = BooleanBuilder::new();
-    for r in rows {
-        slack.append_option(r.summary.as_ref().map(|s| s.slack_time_s.is_some()));
+    for c in OUTPUT_COLUMNS {
+        cols.push(output_array(c.get, rows));
     }
-    cols.push(Arc::new(slack.finish()));
-    type Get = fn(&Summary) -> Option<f64>;
-    let floats: [Get; 16] = [
-        |s| s.slack_time_s,
-        |s| s.slack_length_m,
-        |s| s.retrieval_time_s,
-        |s| Some(s.end_time_s),
-        |s| Some(s.final_length_m),
-        |s| Some(s.total_impulse_n_s),
-        |s| Some(s.impulse_inplane_n_s),
-        |s| Some(s.impulse_outofplane_n_s),
-        |s| Some(s.impulse_axial_n_s),
-        |s| Some(s.min_tension_n),
-        |s| Some(s.max_abs_alpha_rad),
-        |s| Some(s.max_abs_beta_rad),
-        |s| s.first_fire_inplane_s,
-        |s| s.first_fire_outofplane_s,
-        |s| s.first_fire_axial_s,
-        |s| s.axial_on_length_m,
-    ];
-    for get in floats {
-        let mut b = Float64Builder::with_capacity(rows.len());
-        for r in rows {
-            b.append_option(r.summary.as_ref().and_then(get).and_then(fin));
-        }
-        cols.push(Arc::new(b.finish()));
-    }
-    type GetU = fn(&Summary) -> u64;
-    let ints: [GetU; 3] = [|s| s.steps, |s| s.rejected_steps, |s| s.rhs_evals];
-    for get in ints {
-        let mut b = UInt64Builder::with_capacity(rows.len());
-        for r in rows {
-            b.append_option(r.summary.as_ref().map(get));
-        }
-        cols.push(Arc::new(b.finish()));
-    }
-    let mut e = StringBuilder::new();
-    for r in rows {
-        e.append_option(r.error.as_deref());
-    }
-    cols.push(Arc::new(e.finish()));
     Ok(RecordBatch::try_new(cases_schema(study), cols)?)
+}
+
+/// The column of one getter over the rows.
+fn output_array(get: Getter, rows: &[CaseRow]) -> ArrayRef {
+    match get {
+        Getter::Text(g) => {
+            let mut b = StringBuilder::new();
+            for r in rows {
+                b.append_option(g(r));
+            }
+            Arc::new(b.finish())
+        }
+        Getter::Flag(g) => {
+            let mut b = BooleanBuilder::with_capacity(rows.len());
+            for r in rows {
+                b.append_option(r.summary.as_ref().map(g));
+            }
+            Arc::new(b.finish())
+        }
+        Getter::Real(g) => {
+            let mut b = Float64Builder::with_capacity(rows.len());
+            for r in rows {
+                b.append_option(r.summary.as_ref().and_then(g).and_then(fin));
+            }
+            Arc::new(b.finish())
+        }
+        Getter::Count(g) => {
+            let mut b = UInt64Builder::with_capacity(rows.len());
+            for r in rows {
+                b.append_option(r.summary.as_ref().map(g));
+            }
+            Arc::new(b.finish())
+        }
+    }
 }
 
 /// Trajectory schema of a study: `case_id`, `kind`, the numeric columns, `q1_m`… up to the

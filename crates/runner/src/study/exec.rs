@@ -274,7 +274,7 @@ pub fn run_case(study: &Study, id: u64, force_traj: bool) -> CaseResult {
         summary,
         error,
     };
-    let keep = force_traj || study.retention().keep(id, row.failed(), row.slack());
+    let keep = force_traj || study.retention().keep(id, !row.completed(), row.slack());
     CaseResult {
         traj: traj.filter(|_| keep),
         row,
@@ -831,9 +831,10 @@ pub fn run_study(study: &Study, cfg: &RunConfig) -> Result<()> {
         );
     }
     if !cfg.quiet {
-        let by: Vec<String> = ["completed", "slack", "wrapup", "timeout", "failed"]
+        let by: Vec<String> = tether_core::Outcome::ALL
             .iter()
-            .map(|o| format!("{o} {}", outcomes.get(*o).copied().unwrap_or(0)))
+            .map(|o| o.as_str())
+            .map(|o| format!("{o} {}", outcomes.get(o).copied().unwrap_or(0)))
             .collect();
         let shard = cfg
             .shard

@@ -92,7 +92,8 @@ pub struct RawTrajectories {
     /// Keep these case ids.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub ids: Vec<u64>,
-    /// Keep failed cases.
+    /// Keep every case that did not complete (failed, slack, wrap-up, tether end, altitude
+    /// floor, broken tether, timeout).
     #[serde(default)]
     pub failed: bool,
     /// Keep cases that went slack.
@@ -191,9 +192,10 @@ impl Retention {
     fn keep_by_id(&self, id: u64) -> bool {
         id < self.first || self.ids.contains(&id)
     }
-    /// Whether to keep the history of a finished case.
-    pub fn keep(&self, id: u64, failed: bool, slack: bool) -> bool {
-        self.keep_by_id(id) || (self.failed && failed) || (self.slack && slack)
+    /// Whether to keep the history of a finished case (`incomplete`: any outcome but
+    /// `completed`, kept by `failed = true`).
+    pub fn keep(&self, id: u64, incomplete: bool, slack: bool) -> bool {
+        self.keep_by_id(id) || (self.failed && incomplete) || (self.slack && slack)
     }
 }
 

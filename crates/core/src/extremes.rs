@@ -1,0 +1,83 @@
+//! Trajectory extremes of one retrieval — tensions, angles, deployed length, satellite altitude
+//! — taken at every accepted step end, every located event and interior points of every
+//! accepted step on the integrator's dense output (so a dip between steps is not missed).
+//!
+//! Which interior points: the state-only quantities (length, angles, altitude) are read from the
+//! interpolant at ¼, ½ and ¾ of each step (no right-hand-side evaluation); the tensions need the
+//! model's right-hand side and are evaluated at the step midpoint (one evaluation per accepted
+//! step). With Dopri5 at the default tolerance the steps are 5–7 s against a 125 s period of the
+//! first longitudinal mode, so a tension extreme between sample points is missed by at most
+//! about (π·3.5/125)²/2 ≈ 0.4 % of the modal amplitude; tests/physics.rs compares the paper
+//! cases' minimum tension with a 0.25 s-sampled trajectory.
+
+use crate::model::{Model, Outputs};
+
+/// Running extremes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Extremes {
+    /// Minimum of the control tension (`events.tension_station`, `events.tension_model`) [N].
+    pub min_tension_n: f64,
+    /// Maximum tension over both stations (drum exit and satellite, `events.tension_model`) [N].
+    pub max_tension_n: f64,
+    /// Maximum |α| [rad].
+    pub max_abs_alpha_rad: f64,
+    /// Maximum |β| [rad].
+    pub max_abs_beta_rad: f64,
+    /// Maximum deployed (unstretched) length ℓ [m].
+    pub max_length_m: f64,
+    /// Minimum satellite altitude [m].
+    pub min_satellite_altitude_m: f64,
+}
+
+impl Default for Extremes {
+    fn default() -> Self {
+        Extremes {
+            min_tension_n: f64::INFINITY,
+            max_tension_n: f64::NEG_INFINITY,
+            max_abs_alpha_rad: 0.0,
+            max_abs_beta_rad: 0.0,
+            max_length_m: f64::NEG_INFINITY,
+            min_satellite_altitude_m: f64::INFINITY,
+        }
+    }
+}
+
+impl Extremes {
+    /// Takes the state-only quantities at physical state `y`.
+    pub fn track_state(&mut self, model: &Model, y: &[f64]) {
+        self.max_abs_alpha_rad = self.max_abs_alpha_rad.max(y[model.i_alpha()].abs());
+        self.max_abs_beta_rad = self.max_abs_beta_rad.max(y[model.i_beta()].abs());
+        self.max_length_m = self.max_length_m.max(y[0]);
+        let h = model.satellite_altitude_m(y);
+        if h.is_finite() {
+            self.min_satellite_altitude_m = self.min_satellite_altitude_m.min(h);
+        }
+    }
+
+    /// Takes the tensions of one right-hand-side evaluation.
+    pub fn track_outputs(&mut self, model: &Model, out: &Outputs) {
+        let t = model.control_tension(out);
+        if t.is_finite() {
+            self.min_tension_n = self.min_tension_n.min(t);
+        }
+        let tmax = model.max_station_tension(out);
+        if tmax.is_finite() {
+            self.max_tension_n = self.max_tension_n.max(tmax);
+        }
+    }
+
+    /// Takes everything at one evaluated point.
+    pub fn track(&mut self, model: &Model, y: &[f64], out: &Outputs) {
+        self.track_state(model, y);
+        self.track_outputs(model, out);
+    }
+
+    /// An extreme never taken (no finite value) as NaN.
+    pub fn finite_or_nan(v: f64) -> f64 {
+        if v.is_finite() {
+            v
+        } else {
+            f64::NAN
+        }
+    }
+}
