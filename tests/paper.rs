@@ -201,3 +201,49 @@ fn stationkeeping_angles_match_the_paper() {
     assert!((mean + 0.05).abs() <= 0.005, "mean alpha {mean}");
     assert!((bmax - 0.004).abs() <= 0.0005, "beta amplitude {bmax}");
 }
+
+#[test]
+fn reported_extremes_are_trajectory_extremes_and_the_tether_end_is_never_reached() {
+    // The summary's extremes come from the step ends, the events and interior points of each
+    // step; a trajectory sampled every 0.25 s (about 25 samples per step) is the reference.
+    for p in [Params::paper_thrust(), Params::paper_fast()] {
+        let (s, t) = run_traj(&p, 0.25);
+        assert_eq!(s.outcome, Outcome::Completed);
+        let col = |n: &str| t.column(n).expect("column").to_vec();
+        let min = |v: &[f64]| v.iter().cloned().fold(f64::INFINITY, f64::min);
+        let max_abs = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        within(
+            "min tension",
+            s.min_tension_n,
+            min(&col("tension_exit_n")),
+            1e-3,
+        );
+        let tmax = col("tension_exit_n")
+            .iter()
+            .zip(col("tension_sat_n"))
+            .fold(f64::NEG_INFINITY, |m, (a, b)| m.max(a.max(b)));
+        within("max tension", s.max_tension_n, tmax, 1e-3);
+        within(
+            "max |alpha|",
+            s.max_abs_alpha_rad,
+            max_abs(&col("alpha_rad")),
+            1e-3,
+        );
+        within(
+            "max |beta|",
+            s.max_abs_beta_rad,
+            max_abs(&col("beta_rad")),
+            1e-3,
+        );
+        within(
+            "min satellite altitude",
+            s.min_satellite_altitude_m,
+            min(&col("satellite_altitude_m")),
+            1e-6,
+        );
+        // The nominal cases reel in from t = 0 and never reach the end of the tether.
+        assert_eq!(s.tether_end_count, 0);
+        assert_eq!(s.max_length_m, p.tether.length_m);
+        assert!(col("length_m").iter().all(|l| *l <= p.tether.length_m));
+    }
+}

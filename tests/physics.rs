@@ -303,3 +303,188 @@ fn inverse_square_gravity_agrees_with_gradient_to_first_order() {
         "gradient {pg} s vs inverse-square {pe} s"
     );
 }
+
+// ---- The tether end, the altitude floor and the breaking load ----
+
+/// The paper's thrust case started at α₀ = 0.3 rad: the angle feedback of the torque law pays
+/// tether out at once, so the whole 100 km is out within minutes (the reproduction).
+fn pays_out() -> Params {
+    let mut p = Params::paper_thrust();
+    p.initial.alpha_rad = 0.3;
+    p
+}
+
+fn run_summary(p: &Params, dt: Option<f64>) -> (tether_core::Summary, Option<Trajectory>) {
+    let (s, t) = simulate(
+        p,
+        &RunOptions {
+            sample_interval_s: dt,
+            wall_limit_s: None,
+        },
+    )
+    .unwrap();
+    assert_ne!(s.outcome, Outcome::Failed, "{:?}", s.error);
+    (s, t)
+}
+
+#[test]
+fn drum_stop_conserves_modal_momenta_and_loses_half_m_eff_u1_squared() {
+    // An impulse on the reel coordinate alone (M Δu = P e₀) leaves the generalized momenta of
+    // the modes unchanged and removes ½ m_eff u₁² of kinetic energy, m_eff = 1/(M⁻¹)₀₀. The
+    // energies and momenta are computed from the mass matrix M itself, the stop from M⁻¹.
+    let p = Params::paper_thrust();
+    let model = Model::new(&p);
+    let mut y = model.initial_state();
+    let iu = model.i_reel_rate();
+    y[iu] = 2.5;
+    for i in 0..model.nu {
+        y[model.i_modal_rates() + i] = 0.3 * (i as f64 + 1.0);
+    }
+    y[0] = p.tether.length_m + 1e-6;
+    let (e0, p0) = (model.axial_kinetic_energy_j(&y), model.axial_momenta(&y));
+    let stop = model.apply_drum_stop(&mut y);
+    let (e1, p1) = (model.axial_kinetic_energy_j(&y), model.axial_momenta(&y));
+    assert_eq!(y[iu], 0.0);
+    assert_eq!(y[0], p.tether.length_m);
+    let lost = 0.5 * stop.effective_mass_kg * 2.5 * 2.5;
+    assert!(
+        ((e0 - e1) - lost).abs() < 1e-9 * e0,
+        "lost {} vs ½ m_eff u₁² = {lost}",
+        e0 - e1
+    );
+    assert!((stop.energy_lost_j - lost).abs() < 1e-9 * lost);
+    for i in 1..p0.len() {
+        assert!(
+            (p0[i] - p1[i]).abs() < 1e-9 * p0[0].abs(),
+            "modal momentum {i}: {} -> {}",
+            p0[i],
+            p1[i]
+        );
+    }
+    // The free modes carry part of the tether and satellite on: m_eff lies between the reel
+    // alone (J/r²) and the whole mass on the reel coordinate (m + ρL + J/r²).
+    let reel = p.drum.inertia_kg_m2 / p.drum.radius_m.powi(2);
+    let total = reel + p.satellite.mass_kg + p.tether.linear_density_kg_per_m * p.tether.length_m;
+    assert!(
+        stop.effective_mass_kg > reel && stop.effective_mass_kg < total,
+        "m_eff {} outside ({reel}, {total})",
+        stop.effective_mass_kg
+    );
+}
+
+#[test]
+fn brake_holds_the_length_at_the_tether_end_with_bounded_tension() {
+    let p = pays_out();
+    let (s, traj) = run_summary(&p, Some(1.0));
+    let traj = traj.unwrap();
+    assert_eq!(s.outcome, Outcome::Completed);
+    assert!(
+        s.tether_end_count >= 1,
+        "the case must reach the tether end"
+    );
+    assert!(s.brake_energy_lost_j > 0.0);
+    let len = traj.column("length_m").unwrap();
+    let worst = len.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    assert!(
+        worst <= p.tether.length_m,
+        "a dense-output sample at {worst} m"
+    );
+    assert!(s.max_length_m <= p.tether.length_m);
+    assert_eq!(s.max_length_m, p.tether.length_m);
+    // The impact load is carried by the modes: a few times the static tension, far from the
+    // breaking load (static gravity-gradient tension ≈ 3ω²ℓ(m + ρℓ/2) ≈ 280 N).
+    let w = omega(&p);
+    let l = p.tether.length_m;
+    let rho = p.tether.linear_density_kg_per_m;
+    let t_static = 3.0 * w * w * l * (p.satellite.mass_kg + 0.5 * rho * l);
+    assert!(
+        s.max_tension_n > t_static && s.max_tension_n < 5.0 * t_static,
+        "max tension {} vs static {t_static}",
+        s.max_tension_n
+    );
+    // While the brake holds, the reel rate is zero.
+    let kind = &traj.kind;
+    let rate = traj.column("length_rate_m_per_s").unwrap();
+    for (k, r) in kind.iter().zip(rate) {
+        if *k == tether_core::RowKind::TetherEnd {
+            assert_eq!(*r, 0.0);
+        }
+    }
+}
+
+#[test]
+fn satellite_altitude_is_exact_for_any_angle() {
+    let p = Params::paper_thrust();
+    let model = Model::new(&p);
+    let mut y = model.initial_state();
+    let (ia, ib) = (model.i_alpha(), model.i_beta());
+    // Straight down: orbit altitude minus the stretched length y(L) = ℓ + Σ qᵢ sin γᵢ.
+    y[ia] = 0.0;
+    y[ib] = 0.0;
+    let stretched = model.satellite_distance_m(&y);
+    assert!(stretched > y[0], "static stretch is positive");
+    let h = model.satellite_altitude_m(&y);
+    assert!(
+        (h - (p.orbit.altitude_m - stretched)).abs() < 1e-6,
+        "{h} vs {}",
+        p.orbit.altitude_m - stretched
+    );
+    // Tilted by 60° in plane: law of cosines in the orbit plane, R² + y² − 2Ry cos 60°.
+    y[ia] = std::f64::consts::FRAC_PI_3;
+    let r = p.orbit.earth_radius_m + p.orbit.altitude_m;
+    let expect = (r * r + stretched * stretched - r * stretched).sqrt() - p.orbit.earth_radius_m;
+    assert!((model.satellite_altitude_m(&y) - expect).abs() < 1e-6);
+    // β alone enters the same way (the out-of-plane tilt of b₃ from a₃).
+    y[ia] = 0.0;
+    y[ib] = std::f64::consts::FRAC_PI_3;
+    assert!((model.satellite_altitude_m(&y) - expect).abs() < 1e-6);
+}
+
+/// The event time of `p` at the default tolerance against a 10⁴× tighter one.
+fn located_time(p: &Params, time: impl Fn(&tether_core::Summary) -> f64) -> (f64, f64) {
+    let (s, _) = run_summary(p, None);
+    let mut tight = p.clone();
+    tight.solver.event_tol_s = p.solver.event_tol_s * 1e-4;
+    let (st, _) = run_summary(&tight, None);
+    (time(&s), time(&st))
+}
+
+#[test]
+fn new_events_are_located_to_the_event_tolerance() {
+    let tol = Params::paper_thrust().solver.event_tol_s;
+    // Tether end, run stopped there.
+    let mut p = pays_out();
+    p.events.at_tether_end = tether_core::TetherEndAction::Stop;
+    let (s, _) = run_summary(&p, None);
+    assert_eq!(s.outcome, Outcome::TetherEnd);
+    assert_eq!(s.final_length_m, p.tether.length_m);
+    let (t, tt) = located_time(&p, |s| s.first_tether_end_s.unwrap());
+    assert!((t - tt).abs() <= tol, "tether end {t} vs {tt}");
+    // Altitude floor: 134 km (the untilted start is at 133.8 km) is crossed as the tilted
+    // satellite swings down.
+    let mut p = pays_out();
+    p.events.min_satellite_altitude_m = 134.0e3;
+    let (s, traj) = run_summary(&p, Some(60.0));
+    assert_eq!(s.outcome, Outcome::AltitudeFloor);
+    assert!(s.end_time_s > 0.0);
+    let h = traj
+        .unwrap()
+        .column("satellite_altitude_m")
+        .unwrap()
+        .to_vec();
+    let h_end = h[h.len() - 1];
+    assert!(
+        h_end <= 134.0e3 && h_end > 134.0e3 - 1e-2,
+        "altitude at the located event {h_end}"
+    );
+    let (t, tt) = located_time(&p, |s| s.end_time_s);
+    assert!((t - tt).abs() <= tol, "altitude floor {t} vs {tt}");
+    // Breaking load below the brake's impact load.
+    let mut p = pays_out();
+    p.tether.breaking_load_n = 600.0;
+    let (s, _) = run_summary(&p, None);
+    assert_eq!(s.outcome, Outcome::TetherBroken);
+    assert!(s.max_tension_n >= 600.0 && s.max_tension_n < 600.0 + 1e-2);
+    let (t, tt) = located_time(&p, |s| s.end_time_s);
+    assert!((t - tt).abs() <= tol, "breaking load {t} vs {tt}");
+}

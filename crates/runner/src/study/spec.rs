@@ -171,6 +171,40 @@ pub fn column_name(key: &str) -> String {
     key.replace('.', "__")
 }
 
+/// The values of a `{ from, to, steps }` axis as a person writes them: from + i·Δ,
+/// Δ = (to − from)/(steps − 1), each rounded to the fewest decimals that represent `from`, `to`
+/// and Δ (to 1e-9 of Δ), i.e. the shortest decimal the step's precision implies:
+/// `{ from = 0.25, to = 0.45, steps = 5 }` gives 0.25, 0.3, 0.35, 0.4, 0.45. A step with no
+/// short decimal is rounded at 1e-9 of itself (Δ = 1/3 gives 0.333333333); the last value is
+/// always `to`.
+pub fn axis_values(from: f64, to: f64, steps: u64) -> Vec<f64> {
+    if steps <= 1 {
+        return vec![from];
+    }
+    let delta = (to - from) / (steps - 1) as f64;
+    let tol = 1e-9 * delta.abs();
+    let decimals = (0..=17).find(|&d| {
+        [from, to, delta]
+            .iter()
+            .all(|&x| (round_to(x, d) - x).abs() <= tol)
+    });
+    (0..steps)
+        .map(|i| {
+            let v = from + delta * i as f64;
+            match decimals {
+                _ if i + 1 == steps => to,
+                Some(d) => round_to(v, d),
+                None => v,
+            }
+        })
+        .collect()
+}
+
+/// `x` rounded to `d` decimals, as the nearest double of that decimal.
+fn round_to(x: f64, d: usize) -> f64 {
+    format!("{x:.d$}").parse().unwrap_or(x)
+}
+
 /// Which time histories are kept.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Retention {
@@ -431,9 +465,7 @@ impl Study {
                             if n > 100_000 {
                                 return Err(bad(origin, &format!("{k}.steps"), format!("{n}: expected at most 100000")));
                             }
-                            (0..n)
-                                .map(|i| toml::Value::Float(if i + 1 == n { b } else { a + (b - a) * i as f64 / (n - 1).max(1) as f64 }))
-                                .collect()
+                            axis_values(a, b, n).into_iter().map(toml::Value::Float).collect()
                         }
                         _ => return Err(bad(origin, &k, "expected `values = [...]` or all of `from`, `to`, `steps`")),
                     }
@@ -1039,6 +1071,25 @@ fn to_dist(rd: RawDist, origin: &str, k: &str) -> anyhow::Result<Dist> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sweep_axis_values_are_the_decimals_a_person_writes() {
+        // Literal decimals as written: the naive from + i*(to - from)/(n - 1) gives
+        // 0.30000000000000004 and 0.35000000000000003 here.
+        assert_eq!(axis_values(0.25, 0.45, 5), [0.25, 0.3, 0.35, 0.4, 0.45]);
+        assert_eq!(
+            axis_values(-0.3, 0.3, 7),
+            [-0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3]
+        );
+        assert_eq!(axis_values(1.27e-4, 2.0e-4, 3), [1.27e-4, 1.635e-4, 2.0e-4]);
+        assert_eq!(axis_values(1.0e10, 1.5e11, 3), [1.0e10, 8.0e10, 1.5e11]);
+        assert_eq!(axis_values(0.5, 0.5, 1), [0.5]);
+        // No short decimal step: 9 decimals hold 1/3 to 1e-9 of the step.
+        assert_eq!(
+            axis_values(0.0, 1.0, 4),
+            [0.0, 0.333333333, 0.666666667, 1.0]
+        );
+    }
 
     const SPEC: &str = r#"
 [study]

@@ -3,9 +3,10 @@
 //! p5/p50/p95 (distribution-free order-statistic 95% intervals) of the retrieval time and the
 //! total impulse — over the whole dataset, per sweep cell, or per value of any column.
 //!
-//! Reads only the columns it needs, part by part. Probabilities are over the rows whose `slack`
-//! is not null (cases that started); the retrieval time exists for completed cases only; the
-//! impulse for every case that started and ended with a finite state.
+//! Reads only the columns it needs, part by part. Every statistic names its population
+//! (`over`): probabilities are over the cases that started (rows whose `slack` is not null); the
+//! retrieval time and the total impulse are over the completed cases (an impulse of a case that
+//! ended early is not a cost of a retrieval).
 
 use super::dataset::{self, Cell};
 use super::exec::existing_study;
@@ -15,6 +16,7 @@ use anyhow::Result;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
+use tether_core::Outcome;
 
 /// z of a two-sided 95% interval.
 pub const Z95: f64 = 1.959_963_984_540_054;
@@ -36,6 +38,8 @@ pub fn wilson(k: u64, n: u64, z: f64) -> (f64, f64) {
 /// A proportion with its interval.
 #[derive(Debug, Clone, Serialize)]
 pub struct Proportion {
+    /// The population, e.g. "all 512 started cases".
+    pub over: String,
     /// Successes.
     pub count: u64,
     /// Trials.
@@ -46,9 +50,10 @@ pub struct Proportion {
     pub wilson95: [f64; 2],
 }
 
-fn proportion(k: u64, n: u64) -> Proportion {
+fn proportion(k: u64, n: u64, over: String) -> Proportion {
     let (lo, hi) = wilson(k, n, Z95);
     Proportion {
+        over,
         count: k,
         n,
         p: (n > 0).then(|| k as f64 / n as f64),
@@ -63,6 +68,16 @@ pub struct Quantile {
     pub value: f64,
     /// Order-statistic 95% interval [x_(l), x_(u)] with l, u = n·q ∓ z·√(n·q·(1−q)).
     pub ci95: [f64; 2],
+}
+
+/// Statistics of one output over a named population.
+#[derive(Debug, Clone, Serialize)]
+pub struct Labelled {
+    /// The population, e.g. "493 completed cases".
+    pub over: String,
+    /// The statistics.
+    #[serde(flatten)]
+    pub stats: Stats,
 }
 
 /// Statistics of one output.
@@ -143,9 +158,9 @@ pub struct GroupSummary {
     /// Completion probability.
     pub completed: Proportion,
     /// Retrieval time of completed cases [s].
-    pub retrieval_time_s: Option<Stats>,
-    /// Total impulse [N·s].
-    pub total_impulse_n_s: Option<Stats>,
+    pub retrieval_time_s: Option<Labelled>,
+    /// Total impulse of completed cases [N·s].
+    pub total_impulse_n_s: Option<Labelled>,
 }
 
 #[derive(Default)]
@@ -231,9 +246,8 @@ pub fn summarize_dir(dir: &Path, by: &[String]) -> Result<Vec<GroupSummary>> {
                     Cell::S(s) => s,
                     other => other.to_string(),
                 };
-                if outcome == "completed" {
-                    acc.completed += 1;
-                }
+                let completed = outcome == Outcome::Completed.as_str();
+                acc.completed += u64::from(completed);
                 *acc.outcomes.entry(outcome).or_insert(0) += 1;
                 if let Cell::B(s) = get(is) {
                     acc.started += 1;
@@ -242,7 +256,7 @@ pub fn summarize_dir(dir: &Path, by: &[String]) -> Result<Vec<GroupSummary>> {
                 if let Some(v) = get(ir).as_f64() {
                     acc.rt.push(v);
                 }
-                if let Some(v) = get(ii).as_f64() {
+                if let (true, Some(v)) = (completed, get(ii).as_f64()) {
                     acc.imp.push(v);
                 }
             }
@@ -250,23 +264,33 @@ pub fn summarize_dir(dir: &Path, by: &[String]) -> Result<Vec<GroupSummary>> {
     }
     Ok(groups
         .into_values()
-        .map(|mut a| GroupSummary {
-            group: a.label,
-            cases: a.n,
-            outcomes: a.outcomes,
-            slack: proportion(a.slack, a.started),
-            completed: proportion(a.completed, a.started),
-            retrieval_time_s: stats(&mut a.rt),
-            total_impulse_n_s: stats(&mut a.imp),
+        .map(|mut a| {
+            let started = format!("all {} started cases", a.started);
+            let completed = format!("{} completed cases", a.completed);
+            let label = |s: Option<Stats>| {
+                s.map(|stats| Labelled {
+                    over: completed.clone(),
+                    stats,
+                })
+            };
+            GroupSummary {
+                slack: proportion(a.slack, a.started, started.clone()),
+                completed: proportion(a.completed, a.started, started),
+                retrieval_time_s: label(stats(&mut a.rt)),
+                total_impulse_n_s: label(stats(&mut a.imp)),
+                group: a.label,
+                cases: a.n,
+                outcomes: a.outcomes,
+            }
         })
         .collect())
 }
 
-fn fmt_stats(name: &str, s: &Option<Stats>) -> String {
+fn fmt_stats(name: &str, s: &Option<Labelled>) -> String {
     match s {
-        None => format!("  {name:<18} -\n"),
-        Some(s) => format!(
-            "  {name:<18} n {}, mean {:.6e} [{:.6e}, {:.6e}], std {:.4e}\n  {:<18} p5 {:.6e} [{:.6e}, {:.6e}], p50 {:.6e} [{:.6e}, {:.6e}], p95 {:.6e} [{:.6e}, {:.6e}]\n",
+        None => format!("  {name:<18} - (no completed case)\n"),
+        Some(Labelled { over, stats: s }) => format!(
+            "  {name:<18} over {over}: n {}, mean {:.6e} [{:.6e}, {:.6e}], std {:.4e}\n  {:<18} p5 {:.6e} [{:.6e}, {:.6e}], p50 {:.6e} [{:.6e}, {:.6e}], p95 {:.6e} [{:.6e}, {:.6e}]\n",
             s.n, s.mean, s.mean_ci95[0], s.mean_ci95[1], s.std, "", s.p5.value, s.p5.ci95[0], s.p5.ci95[1], s.p50.value, s.p50.ci95[0], s.p50.ci95[1], s.p95.value, s.p95.ci95[0], s.p95.ci95[1]
         ),
     }
@@ -276,8 +300,8 @@ fn fmt_prop(name: &str, p: &Proportion) -> String {
     match p.p {
         None => format!("  {name:<18} -\n"),
         Some(v) => format!(
-            "  {name:<18} {} of {} = {v:.4} (Wilson 95% [{:.4}, {:.4}])\n",
-            p.count, p.n, p.wilson95[0], p.wilson95[1]
+            "  {name:<18} {} of {} = {v:.4} (Wilson 95% [{:.4}, {:.4}]) over {}\n",
+            p.count, p.n, p.wilson95[0], p.wilson95[1], p.over
         ),
     }
 }
@@ -331,7 +355,17 @@ pub fn run(dir: &Path, by: Option<&str>, as_json: bool) -> Result<()> {
             let label: Vec<String> = g.group.iter().map(|(k, v)| format!("{k} = {v}")).collect();
             crate::outln!("\n[{}]", label.join(", "));
         }
-        let oc: Vec<String> = g.outcomes.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        // In the taxonomy's order, then anything unknown (a dataset of another version).
+        let known = Outcome::ALL.iter().map(|o| o.as_str());
+        let oc: Vec<String> = known
+            .filter_map(|k| g.outcomes.get(k).map(|v| format!("{k} {v}")))
+            .chain(
+                g.outcomes
+                    .iter()
+                    .filter(|(k, _)| !Outcome::ALL.iter().any(|o| o.as_str() == k.as_str()))
+                    .map(|(k, v)| format!("{k} {v}")),
+            )
+            .collect();
         crate::out!(
             "  {:<18} {} ({})\n{}{}{}{}",
             "cases",
