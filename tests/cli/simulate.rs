@@ -176,6 +176,23 @@ fn bad_input_exits_2_naming_the_key() {
             "--sample-interval",
         ),
         (&["simulate", "--trajectory", "x.txt"], ".parquet or .csv"),
+        (
+            &["simulate", "--set", "tether.breaking_load_n=-100"],
+            "tether.breaking_load_n",
+        ),
+        (
+            &["simulate", "--set", "events.min_satellite_altitude_m=-1"],
+            "events.min_satellite_altitude_m",
+        ),
+        (
+            // A floor above the 233 km orbit of the drum.
+            &["simulate", "--set", "events.min_satellite_altitude_m=250e3"],
+            "events.min_satellite_altitude_m",
+        ),
+        (
+            &["simulate", "--set", "events.at_tether_end=hold"],
+            "events.at_tether_end",
+        ),
     ];
     for (args, needle) in cases {
         tether()
@@ -244,4 +261,68 @@ fn committed_paper_results_are_current() {
         .args(["paper", "--check"])
         .assert()
         .success();
+}
+
+/// The JSON summary of `tether simulate` with the given `--set`s.
+fn summary_json(sets: &[&str]) -> serde_json::Value {
+    let mut cmd = tether();
+    cmd.args(["simulate", "--json"]);
+    for s in sets {
+        cmd.args(["--set", s]);
+    }
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn each_new_outcome_ends_its_case() {
+    // initial.alpha_rad = 0.3 makes the torque law pay the whole tether out (the brake then
+    // holds it); each key below turns one consequence into the end of the run.
+    let cases: &[(&[&str], &str)] = &[
+        (&["initial.alpha_rad=0.3"], "completed"),
+        (
+            &["initial.alpha_rad=0.3", "events.at_tether_end=stop"],
+            "tether_end",
+        ),
+        (
+            &[
+                "initial.alpha_rad=0.3",
+                "events.min_satellite_altitude_m=134e3",
+            ],
+            "altitude_floor",
+        ),
+        (
+            &["initial.alpha_rad=0.3", "tether.breaking_load_n=600"],
+            "tether_broken",
+        ),
+    ];
+    for (sets, outcome) in cases {
+        let v = summary_json(sets);
+        assert_eq!(v["outcome"], *outcome, "{sets:?}: {v}");
+        assert!(v["max_length_m"].as_f64().unwrap() <= 100.0e3, "{sets:?}");
+        if *outcome != "completed" {
+            assert!(v["retrieval_time_s"].is_null(), "{sets:?}");
+        }
+    }
+    let braked = summary_json(&["initial.alpha_rad=0.3"]);
+    assert!(braked["tether_end_count"].as_u64().unwrap() >= 1);
+    assert!(braked["first_tether_end_s"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn help_lists_every_outcome() {
+    let out = tether().args(["simulate", "--help"]).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    for o in tether_core::Outcome::ALL {
+        assert!(
+            text.contains(o.as_str()),
+            "{} missing in\n{text}",
+            o.as_str()
+        );
+    }
 }

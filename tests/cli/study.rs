@@ -589,12 +589,34 @@ fn summarize_gives_wilson_interval_of_a_known_count() {
     let z: f64 = 1.959963984540054;
     let hi = g["slack"]["wilson95"][1].as_f64().unwrap();
     assert!((hi - z * z / (20.0 + z * z)).abs() < 1e-12, "{hi}");
+    // Retrieval time and impulse are over completed cases: none here.
     assert!(g["retrieval_time_s"].is_null());
-    assert_eq!(g["total_impulse_n_s"]["n"], 20);
+    assert!(g["total_impulse_n_s"].is_null());
+    assert_eq!(g["slack"]["over"], "all 20 started cases");
     let text_out = run_ok(&["study", "summarize", s(&out)]);
     assert!(
-        text_out.contains("P(slack)") && text_out.contains("0 of 20"),
+        text_out.contains("P(slack)")
+            && text_out.contains("0 of 20")
+            && text_out.contains("over all 20 started cases"),
         "{text_out}"
+    );
+    // A dataset with completed cases labels its statistics with their population.
+    let done = text.replace(
+        "\"events.time_limit_s\" = 100.0",
+        "\"events.time_limit_s\" = 1.0e5",
+    );
+    let spec = write_spec(t.path(), "done.toml", &done);
+    let out3 = t.path().join("done");
+    run_ok(&["study", "run", s(&spec), "--out", s(&out3), "--quiet"]);
+    let v: serde_json::Value =
+        serde_json::from_str(&run_ok(&["study", "summarize", s(&out3), "--json"])).unwrap();
+    let g = &v["groups"][0];
+    let completed = g["outcomes"]["completed"].as_u64().unwrap();
+    assert!(completed > 0);
+    assert_eq!(g["total_impulse_n_s"]["n"], completed);
+    assert_eq!(
+        g["total_impulse_n_s"]["over"],
+        format!("{completed} completed cases")
     );
     // Grouped by a column and by sweep cell.
     let by = run_ok(&[
@@ -667,4 +689,228 @@ fn shipped_specs_are_valid() {
         let out = run_ok(&["study", "check", s(&p)]);
         assert!(out.contains("is valid"), "{name}: {out}");
     }
+}
+
+/// A one-case study of `preset` with `sets`, keeping the trajectories of incomplete cases.
+fn one_case_spec(preset: &str, sets: &[&str]) -> String {
+    let mut t = format!(
+        "[study]\nname = \"one\"\ndescription = \"retention\"\nseed = 1\ncases = 1\n\n[base]\npreset = \"{preset}\"\n[base.set]\n"
+    );
+    for s in sets {
+        let (k, v) = s.split_once('=').unwrap();
+        t.push_str(&format!("\"{k}\" = {v}\n"));
+    }
+    t.push_str("\n[trajectories]\nfailed = true\nsample_interval_s = 600\n");
+    t
+}
+
+#[test]
+fn failed_true_keeps_the_trajectory_of_every_outcome_but_completed() {
+    let t = tempfile::tempdir().unwrap();
+    let cases: &[(&str, &[&str], &str)] = &[
+        ("paper-fast", &["initial.length_m=10000.0"], "completed"),
+        ("paper-tension-only", &[], "slack"),
+        ("paper-thrust", &["events.wrapup_limit_rad=0.105"], "wrapup"),
+        (
+            "paper-thrust",
+            &["initial.alpha_rad=0.3", "events.at_tether_end=\"stop\""],
+            "tether_end",
+        ),
+        (
+            "paper-thrust",
+            &[
+                "initial.alpha_rad=0.3",
+                "events.min_satellite_altitude_m=134e3",
+            ],
+            "altitude_floor",
+        ),
+        (
+            "paper-thrust",
+            &["initial.alpha_rad=0.3", "tether.breaking_load_n=600.0"],
+            "tether_broken",
+        ),
+        ("paper-thrust", &["events.time_limit_s=100.0"], "timeout"),
+        ("paper-thrust", &["solver.max_steps=15"], "failed"),
+    ];
+    for (k, (preset, sets, outcome)) in cases.iter().enumerate() {
+        let spec = write_spec(
+            t.path(),
+            &format!("s{k}.toml"),
+            &one_case_spec(preset, sets),
+        );
+        let out = t.path().join(format!("out{k}"));
+        run_ok(&["study", "run", s(&spec), "--out", s(&out), "--quiet"]);
+        let (names, rows) = read_cases(&out).unwrap();
+        let io = names.iter().position(|n| n == "outcome").unwrap();
+        assert_eq!(rows[0][io], Cell::S(outcome.to_string()), "{sets:?}");
+        let kept: usize = list_parts(&out.join("trajectories"))
+            .unwrap()
+            .iter()
+            .map(|(_, p)| {
+                read_file(p, None)
+                    .unwrap()
+                    .iter()
+                    .map(|b| b.num_rows())
+                    .sum::<usize>()
+            })
+            .sum();
+        if *outcome == "completed" {
+            assert_eq!(kept, 0, "a completed case is not kept");
+        } else {
+            assert!(kept > 0, "{outcome}: no trajectory kept");
+        }
+    }
+}
+
+/// Values of a real column of a dataset by name.
+fn real_column(names: &[String], rows: &[Vec<Cell>], name: &str) -> Vec<Option<f64>> {
+    let i = names.iter().position(|n| n == name).unwrap();
+    rows.iter().map(|r| r[i].as_f64()).collect()
+}
+
+#[test]
+fn a_dispersed_study_that_pays_out_never_deploys_more_than_the_tether() {
+    // Initial angles over ±0.3 rad, the density scale up to 8 and the side-thruster thresholds
+    // swept: many cases pay out to the tether end, where the brake must hold them. The fast
+    // case keeps it to seconds.
+    let spec = r#"
+[study]
+name = "payout"
+description = "dispersed study that provokes pay-out"
+seed = 5
+design = "sobol"
+replicates = 8
+
+[base]
+preset = "paper-fast"
+
+[sweep]
+"thrusters.inplane_threshold_rad" = { from = -0.45, to = -0.25, steps = 3 }
+
+[sample]
+"initial.alpha_rad" = { dist = "uniform", lo = -0.3, hi = 0.3 }
+"initial.beta_rad" = { dist = "uniform", lo = -0.3, hi = 0.3 }
+"environment.density_scale" = { dist = "uniform", lo = 0.1, hi = 8.0 }
+
+[trajectories]
+failed = true
+sample_interval_s = 30
+"#;
+    let t = tempfile::tempdir().unwrap();
+    let p = write_spec(t.path(), "payout.toml", spec);
+    let out = t.path().join("out");
+    run_ok(&["study", "run", s(&p), "--out", s(&out), "--quiet"]);
+    let (names, rows) = read_cases(&out).unwrap();
+    assert_eq!(rows.len(), 24);
+    let max_len = real_column(&names, &rows, "max_length_m");
+    assert!(
+        max_len.iter().all(|l| l.is_some_and(|l| l <= 100.0e3)),
+        "{max_len:?}"
+    );
+    let ends = names.iter().position(|n| n == "tether_end_count").unwrap();
+    let reached = rows
+        .iter()
+        .filter(|r| matches!(r[ends], Cell::U(n) if n > 0))
+        .count();
+    assert!(
+        reached >= 3,
+        "only {reached} cases reached the tether end: the test lost its teeth"
+    );
+    // The kept histories (every incomplete case) never exceed it either.
+    for (_, path) in list_parts(&out.join("trajectories")).unwrap() {
+        for b in read_file(&path, Some(&["length_m"])).unwrap() {
+            let a = b.column(0);
+            for i in 0..b.num_rows() {
+                let l = tether_runner::study::dataset::cell(a.as_ref(), i)
+                    .as_f64()
+                    .unwrap();
+                assert!(l <= 100.0e3, "trajectory length {l}");
+            }
+        }
+    }
+    // The swept values are the decimals as written, in the column and in study.toml.
+    let thr: Vec<f64> = real_column(&names, &rows, "thrusters__inplane_threshold_rad")
+        .into_iter()
+        .flatten()
+        .collect();
+    for v in [-0.45, -0.35, -0.25] {
+        assert!(thr.contains(&v), "{v} missing in {thr:?}");
+    }
+    let toml = std::fs::read_to_string(out.join("study.toml")).unwrap();
+    assert!(
+        toml.contains("-0.35") && !toml.contains("0.35000000000000003"),
+        "{toml}"
+    );
+    let by = run_ok(&["study", "summarize", s(&out)]);
+    assert!(by.contains("= -0.35]") || by.contains("= -0.35,"), "{by}");
+}
+
+/// The robustness study's outcome counts by retrieval rate, as one line (the header comment of
+/// studies/robustness.toml and the README carry it).
+fn robustness_counts_line(dir: &Path) -> String {
+    let v: serde_json::Value = serde_json::from_str(&run_ok(&[
+        "study",
+        "summarize",
+        s(dir),
+        "--by",
+        "control.retrieval_rate_per_s",
+        "--json",
+    ]))
+    .unwrap();
+    let (names, rows) = read_cases(dir).unwrap();
+    let ends = names.iter().position(|n| n == "tether_end_count").unwrap();
+    let rate = names
+        .iter()
+        .position(|n| n == "control__retrieval_rate_per_s")
+        .unwrap();
+    let mut parts = Vec::new();
+    for g in v["groups"].as_array().unwrap() {
+        let r = g["group"]["control__retrieval_rate_per_s"]
+            .as_f64()
+            .unwrap();
+        let oc: Vec<String> = tether_core::Outcome::ALL
+            .iter()
+            .filter_map(|o| {
+                g["outcomes"][o.as_str()]
+                    .as_u64()
+                    .map(|n| format!("{} {n}", o.as_str()))
+            })
+            .collect();
+        let braked = rows
+            .iter()
+            .filter(|row| row[rate].as_f64() == Some(r) && matches!(row[ends], Cell::U(n) if n > 0))
+            .count();
+        parts.push(format!(
+            "eps = {r:e} 1/s: {} ({braked} braked at the tether end)",
+            oc.join(", ")
+        ));
+    }
+    format!("Outcome counts: {}.", parts.join("; "))
+}
+
+#[test]
+fn robustness_counts_in_the_spec_and_readme_are_current() {
+    // Re-runs the shipped robustness study (2048 cases, about 15 s on 2 idle cores) and checks
+    // that its header comment and the README report exactly these counts.
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("rob");
+    let spec = repo().join("studies/robustness.toml");
+    run_ok(&["study", "run", s(&spec), "--out", s(&out), "--quiet"]);
+    let line = robustness_counts_line(&out);
+    let header = std::fs::read_to_string(&spec).unwrap();
+    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    let unwrapped = |text: &str| {
+        text.lines()
+            .map(|l| l.trim_start_matches('#').trim())
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    assert!(
+        unwrapped(&header).contains(&line),
+        "studies/robustness.toml header does not say:\n{line}"
+    );
+    assert!(
+        unwrapped(&readme).contains(&line),
+        "README.md does not say:\n{line}"
+    );
 }

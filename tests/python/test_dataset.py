@@ -61,7 +61,8 @@ INPUTS = {
 OUTPUTS = [
     "outcome", "slack", "slack_time_s", "slack_length_m", "retrieval_time_s", "end_time_s",
     "final_length_m", "total_impulse_n_s", "impulse_inplane_n_s", "impulse_outofplane_n_s",
-    "impulse_axial_n_s", "min_tension_n", "max_abs_alpha_rad", "max_abs_beta_rad",
+    "impulse_axial_n_s", "min_tension_n", "max_tension_n", "max_abs_alpha_rad", "max_abs_beta_rad",
+    "max_length_m", "min_satellite_altitude_m", "tether_end_count", "first_tether_end_s",
     "first_fire_inplane_s", "first_fire_outofplane_s", "first_fire_axial_s", "axial_on_length_m",
     "steps", "rejected_steps", "rhs_evals", "error",
 ]
