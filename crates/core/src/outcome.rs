@@ -46,8 +46,8 @@ pub const OUTCOMES: &[OutcomeDoc] = &[
     OutcomeDoc {
         outcome: Outcome::Completed,
         ends: "the deployed length reached events.completion_length_m",
-        null_columns: "none of the outcome's own (slack_*, first_* and axial_on_length_m are \
-                       null when the event did not happen)",
+        null_columns: "none (for every outcome slack_*, first_* and axial_on_length_m are null \
+                       when their event did not happen)",
     },
     OutcomeDoc {
         outcome: Outcome::Slack,
@@ -56,7 +56,7 @@ pub const OUTCOMES: &[OutcomeDoc] = &[
     },
     OutcomeDoc {
         outcome: Outcome::Wrapup,
-        ends: "|alpha| or |beta| passed events.wrapup_limit_rad",
+        ends: "the magnitude of alpha or beta passed events.wrapup_limit_rad",
         null_columns: NULL_UNLESS_COMPLETED,
     },
     OutcomeDoc {
@@ -165,5 +165,15 @@ mod tests {
             assert_eq!(o.doc().outcome, o);
             assert!(outcomes_help().contains(o.as_str()));
         }
+    }
+
+    #[test]
+    fn docs_carry_the_taxonomy() {
+        let docs = include_str!("../../../docs/model.md");
+        let table = outcomes_markdown();
+        assert!(
+            docs.contains(&table),
+            "docs/model.md section 8 must hold this table:\n{table}"
+        );
     }
 }
