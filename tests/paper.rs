@@ -212,11 +212,15 @@ fn reported_extremes_are_trajectory_extremes_and_the_tether_end_is_never_reached
         let col = |n: &str| t.column(n).expect("column").to_vec();
         let min = |v: &[f64]| v.iter().cloned().fold(f64::INFINITY, f64::min);
         let max_abs = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        within(
-            "min tension",
-            s.min_tension_n,
-            min(&col("tension_exit_n")),
-            1e-3,
+        let sampled_min = min(&col("tension_exit_n"));
+        within("min tension", s.min_tension_n, sampled_min, 1e-3);
+        // The located dip is at least as deep as the deepest 0.25 s sample (step ends and
+        // midpoints alone were 1.3e-4 and 3.9e-4 above it: the dip after the axial switch
+        // straddles a step end).
+        assert!(
+            s.min_tension_n <= sampled_min * (1.0 + 1e-6),
+            "min tension {} above the sampled {sampled_min}",
+            s.min_tension_n
         );
         let tmax = col("tension_exit_n")
             .iter()

@@ -5,10 +5,10 @@
 //! Which interior points: the state-only quantities (length, angles, altitude) are read from the
 //! interpolant at ¼, ½ and ¾ of each step (no right-hand-side evaluation); the tensions need the
 //! model's right-hand side and are evaluated at the step midpoint (one evaluation per accepted
-//! step). With Dopri5 at the default tolerance the steps are 5–7 s against a 125 s period of the
-//! first longitudinal mode, so a tension extreme between sample points is missed by at most
-//! about (π·3.5/125)²/2 ≈ 0.4 % of the modal amplitude; tests/physics.rs compares the paper
-//! cases' minimum tension with a 0.25 s-sampled trajectory.
+//! step), and where the parabola through a step's start, midpoint and end tensions has a new
+//! lowest vertex inside the step, the dip is located by golden-section search on the dense
+//! output (`simulate.rs`, `refine_tension_dip`). tests/paper.rs compares the paper cases'
+//! extremes with trajectories sampled every 0.25 s.
 
 use crate::model::{Model, Outputs};
 

@@ -657,6 +657,8 @@ struct Driver<'m> {
     y_tmp: Vec<f64>,
     /// Event values at `t`.
     g_prev: EventValues,
+    /// Control tension at `t` [N].
+    tension_prev: f64,
     dt_sample: f64,
     next_sample: f64,
 }
@@ -689,6 +691,7 @@ impl<'m> Driver<'m> {
             yp: vec![0.0; n],
             y_tmp: vec![0.0; n],
             g_prev: [0.0; N_EV],
+            tension_prev: f64::NAN,
             dt_sample,
             next_sample: dt_sample,
         }
@@ -704,6 +707,7 @@ impl<'m> Driver<'m> {
             &mut self.g_prev,
             &mut self.yp,
         );
+        self.tension_prev = self.model.control_tension(&self.sys.out);
     }
 
     fn g(&self, e: Event) -> f64 {
@@ -817,8 +821,14 @@ impl<'m> Driver<'m> {
             &mut g_end,
             &mut self.yp,
         );
+        let tensions = [
+            self.tension_prev,
+            self.model.control_tension(&out_mid),
+            self.model.control_tension(&self.sys.out),
+        ];
         let first = self.earliest_event([(a, self.g_prev), (tm, g_mid), (b, g_end)]);
         let t_upto = first.map_or(b, |(_, tr)| tr);
+        self.refine_tension_dip(a, b, t_upto, tensions);
         self.track_interior(a, b, t_upto, &out_mid);
         self.take_samples(t_upto);
         match first {
@@ -884,6 +894,56 @@ impl<'m> Driver<'m> {
                 self.ext.track_outputs(self.model, out_mid);
             }
         }
+    }
+
+    /// A new lowest tension inside the step is located by golden-section search on the dense
+    /// output, to 10⁻³ of the step, so that a dip between the sample points is not missed. The
+    /// trigger: the parabola through the tensions at the step's start, midpoint and end has its
+    /// vertex inside the step, below those three values and below every earlier point. That is
+    /// rare (a local minimum that is also the lowest so far), so it costs few evaluations.
+    fn refine_tension_dip(&mut self, a: f64, b: f64, t_upto: f64, tension: [f64; 3]) {
+        let [ta, tm, tb] = tension;
+        let h = 0.5 * (b - a);
+        let curvature = (ta - 2.0 * tm + tb) / (h * h);
+        if !(curvature > 0.0) {
+            return;
+        }
+        let slope = (tb - ta) / (2.0 * h);
+        let vertex = a + h - slope / curvature;
+        let lowest = tm - slope * slope / (2.0 * curvature);
+        let dip = vertex > a
+            && vertex < b.min(t_upto)
+            && lowest < ta.min(tm).min(tb)
+            && lowest < self.ext.min_tension_n;
+        if !dip {
+            return;
+        }
+        const INV_PHI: f64 = 0.618_033_988_749_894_9;
+        let (mut lo, mut hi) = (a, b.min(t_upto));
+        let mut x1 = hi - INV_PHI * (hi - lo);
+        let mut x2 = lo + INV_PHI * (hi - lo);
+        let (mut f1, mut f2) = (self.tension_at(x1), self.tension_at(x2));
+        while hi - lo > 1e-3 * (b - a) {
+            if f1 < f2 {
+                hi = x2;
+                (x2, f2) = (x1, f1);
+                x1 = hi - INV_PHI * (hi - lo);
+                f1 = self.tension_at(x1);
+            } else {
+                lo = x1;
+                (x1, f1) = (x2, f2);
+                x2 = lo + INV_PHI * (hi - lo);
+                f2 = self.tension_at(x2);
+            }
+        }
+    }
+
+    /// Control tension at time `ts` of the current step's dense output; tracked as an extreme.
+    fn tension_at(&mut self, ts: f64) -> f64 {
+        Stepper::<ScaledSystem>::interpolate(&self.stepper, ts, &mut self.y_tmp);
+        self.sys.eval_outputs(ts, &self.y_tmp);
+        self.ext.track_outputs(self.model, &self.sys.out);
+        self.model.control_tension(&self.sys.out)
     }
 
     /// Trajectory samples up to `t_upto`.
@@ -1013,7 +1073,11 @@ impl<'m> Driver<'m> {
         }
     }
 
+    /// Releases the brake; the held reel is at rest (u₁ = 0 exactly, whatever an IMEX
+    /// method's split did to the unused u₁ component during the hold).
     fn release_brake(&mut self) {
+        let iu = self.model.i_reel_rate();
+        self.yi[iu] = 0.0;
         self.sys.latches.brake = false;
         self.refresh();
         self.push_row(RowKind::BrakeRelease);
