@@ -402,6 +402,21 @@ fn brake_holds_the_length_at_the_tether_end_with_bounded_tension() {
         "max tension {} vs static {t_static}",
         s.max_tension_n
     );
+    // No chatter: each stop is followed by a hold and a release on reel-in, and the next stop
+    // needs the length to leave L and come back (tens of seconds at least).
+    let t = traj.column("t_s").unwrap();
+    let stops: Vec<f64> = traj
+        .kind
+        .iter()
+        .zip(t)
+        .filter(|(k, _)| **k == tether_core::RowKind::TetherEnd)
+        .map(|(_, t)| *t)
+        .collect();
+    assert_eq!(stops.len() as u64, s.tether_end_count);
+    assert!(
+        stops.windows(2).all(|w| w[1] - w[0] > 10.0),
+        "stops too close: {stops:?}"
+    );
     // While the brake holds, the reel rate is zero.
     let kind = &traj.kind;
     let rate = traj.column("length_rate_m_per_s").unwrap();
