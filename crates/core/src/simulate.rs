@@ -905,7 +905,8 @@ impl<'m> Driver<'m> {
         let [ta, tm, tb] = tension;
         let h = 0.5 * (b - a);
         let curvature = (ta - 2.0 * tm + tb) / (h * h);
-        if !(curvature > 0.0) {
+        // Not convex (or not finite): no interior minimum.
+        if curvature.is_nan() || curvature <= 0.0 {
             return;
         }
         let slope = (tb - ta) / (2.0 * h);
