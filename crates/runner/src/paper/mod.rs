@@ -137,6 +137,7 @@ fn generate(out: &Path) -> Result<Vec<String>> {
 
 #[cfg(test)]
 mod tests {
+    use super::format::fmt_thousands;
     use super::*;
 
     #[test]
