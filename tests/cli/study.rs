@@ -146,7 +146,7 @@ fn rows_identical_across_threads_and_shards() {
             "--quiet",
         ]);
     }
-    // A shard given through the SLURM variables, into its own directory.
+    // SLURM array variables do not split the work (workers claim parts): this run does it all.
     let slurm = t.path().join("slurm");
     let out = tether()
         .args(["study", "run", s(&spec), "--out", s(&slurm), "--quiet"])
@@ -159,7 +159,18 @@ fn rows_identical_across_threads_and_shards() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(slurm.join("manifest-shard-1-of-3.json").exists());
+    // A static shard into its own directory.
+    let shard1 = t.path().join("shard1");
+    run_ok(&[
+        "study",
+        "run",
+        s(&spec),
+        "--out",
+        s(&shard1),
+        "--shard",
+        "1/3",
+        "--quiet",
+    ]);
 
     let (names, rows1) = read_cases(&one).unwrap();
     let (_, rows2) = read_cases(&two).unwrap();
@@ -170,8 +181,9 @@ fn rows_identical_across_threads_and_shards() {
     // Part files are byte-identical too (deterministic metadata, one writer).
     assert_eq!(part_bytes(&one), part_bytes(&two));
     assert_eq!(part_bytes(&one), part_bytes(&shared));
-    let slurm_parts: Vec<u64> = part_bytes(&slurm).into_iter().map(|p| p.0).collect();
-    assert_eq!(slurm_parts, vec![1, 4]);
+    assert_eq!(part_bytes(&one), part_bytes(&slurm));
+    let shard_parts: Vec<u64> = part_bytes(&shard1).into_iter().map(|p| p.0).collect();
+    assert_eq!(shard_parts, vec![1, 4]);
     // Expected columns, units in names, the applied values recorded.
     for c in [
         "case_id",
@@ -286,18 +298,7 @@ fn resume_after_sigkill_and_sigterm_gives_the_uninterrupted_rows() {
         parts < 40,
         "the run finished before it was killed ({parts} parts)"
     );
-    // Without --resume the directory is refused; a changed spec is refused on resume.
-    let o = tether()
-        .args(["study", "run", s(&spec), "--out", s(&killed), "--quiet"])
-        .output()
-        .unwrap();
-    assert_eq!(
-        o.status.code(),
-        Some(2),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    // A changed spec is refused on resume.
     let changed = write_spec(
         t.path(),
         "changed.toml",
@@ -338,7 +339,8 @@ fn resume_after_sigkill_and_sigterm_gives_the_uninterrupted_rows() {
         serde_json::from_str(&std::fs::read_to_string(killed.join("manifest.json")).unwrap())
             .unwrap();
     assert_eq!(m["status"], "complete");
-    assert_eq!(m["runs"].as_array().unwrap().len(), 2, "{m}");
+    // A run killed by SIGKILL leaves no run record (its rows are in the journal).
+    assert_eq!(m["runs"].as_array().unwrap().len(), 1, "{m}");
 
     // SIGTERM: clean stop (exit 143), nothing half-written, then resume.
     let termed = t.path().join("termed");

@@ -30,11 +30,20 @@ macro_rules! out {
 #[error("{0}")]
 pub struct InputError(pub String);
 
-/// Exit code for an error: 2 for bad input (parameters, study specs, usage), 1 otherwise.
+/// Marks a dataset that is consistent but not complete (exit code 3).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Incomplete(pub String);
+
+/// Exit code for an error: 2 for bad input (parameters, study specs, usage, unusable paths,
+/// inconsistent datasets), 3 for an incomplete dataset, 1 for runtime faults.
 pub fn exit_code(err: &anyhow::Error) -> i32 {
     for cause in err.chain() {
         if cause.is::<config::ConfigError>() || cause.is::<InputError>() {
             return 2;
+        }
+        if cause.is::<Incomplete>() {
+            return 3;
         }
     }
     1

@@ -53,20 +53,34 @@
 //! See [`dataset`]. Input columns are named after their key with `.` → `__`
 //! (`initial__alpha_rad`); the key's suffix is its SI unit (none: dimensionless).
 //!
-//! # Sharding
+//! # Many workers, one directory
 //!
-//! `--shard I/N` (0 ≤ I < N) runs the parts p with p mod N = I. Without it,
-//! `SLURM_ARRAY_TASK_ID`/`SLURM_ARRAY_TASK_COUNT` (relative to `SLURM_ARRAY_TASK_MIN`), or
-//! `JOB_COMPLETION_INDEX` with `TETHER_SHARD_COUNT`, are used. Shards may share one output
-//! directory (each writes `manifest-shard-I-of-N.json`), or write their own and be merged by
-//! copying the `cases/` files together.
+//! Any number of `tether study run SPEC --out DIR` processes, on one machine or many sharing a
+//! file system, started at any moment, cooperate: each claims the next unfinished part with a
+//! lease file (see [`lease`]), journals finished rows of the part it works on (see [`journal`]),
+//! and publishes the part when complete. `--shard I/N` restricts a run to the parts p with
+//! p mod N = I (a static split; not needed for correctness). The dataset checks itself (see
+//! [`integrity`]): `tether study status DIR` says whether it is complete, and every reader
+//! refuses a dataset with foreign, duplicate or corrupt files. `tether study merge OUT DIR...`
+//! combines datasets of one study written to separate directories. See `docs/cluster.md`.
 
+pub mod claim;
 pub mod dataset;
 pub mod design;
 pub mod exec;
+pub mod init;
+pub mod integrity;
+pub mod journal;
+pub mod layout;
+pub mod lease;
+pub mod manifest;
+pub mod merge;
+pub mod progress;
 pub mod rerun;
 pub mod spec;
+pub mod status;
 pub mod summarize;
+pub mod writer;
 
 use crate::InputError;
 use clap::Args;
@@ -96,6 +110,25 @@ pub enum StudyCmd {
         /// Print JSON.
         #[arg(long)]
         json: bool,
+        /// Summarize the finished parts of an incomplete dataset.
+        #[arg(long)]
+        allow_incomplete: bool,
+    },
+    /// Is the dataset complete? Verifies every part; exit 0 complete, 3 incomplete, 2 inconsistent.
+    Status {
+        /// Dataset directory.
+        dir: PathBuf,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Combine datasets of one study written to separate directories into OUT.
+    Merge {
+        /// Output dataset directory (created, or an existing dataset of the same study).
+        out: PathBuf,
+        /// Input dataset directories.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
     },
     /// Re-run one case of a dataset and show that its row is reproduced bit for bit.
     Rerun {
@@ -107,6 +140,9 @@ pub enum StudyCmd {
         /// Also write the case's time history (.parquet or .csv).
         #[arg(long, value_name = "FILE")]
         trajectory: Option<PathBuf>,
+        /// Accept an incomplete dataset (the case's part must be on disk).
+        #[arg(long)]
+        allow_incomplete: bool,
     },
 }
 
@@ -118,16 +154,18 @@ pub struct RunArgs {
     /// Output directory; default `runs/NAME`.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Worker threads; default all cores.
+    /// Worker threads; default SLURM_CPUS_PER_TASK, else the CPUs this process may use
+    /// (affinity, cgroup quota); more than those are clamped.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
-    /// Run shard I of N (0-based), e.g. `--shard 0/4`.
+    /// Run only the parts p with p mod N = I (a static split), e.g. `--shard 0/4`.
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
-    /// Finish an interrupted run of the same spec.
+    /// Verify every finished part's checksum before joining (a plain run checks sizes).
     #[arg(long, conflicts_with = "force")]
     pub resume: bool,
-    /// Replace an existing output directory.
+    /// Remove what an earlier study wrote into the output directory first (never other files;
+    /// refused while another worker is live).
     #[arg(long)]
     pub force: bool,
     /// No progress and no summary.
@@ -147,14 +185,11 @@ pub fn run(cmd: StudyCmd) -> anyhow::Result<()> {
     match cmd {
         StudyCmd::Run(a) => {
             let study = load(a.spec.as_deref())?;
-            let threads = match a.threads {
-                Some(0) => return Err(InputError("--threads 0: expected at least 1".into()).into()),
-                Some(n) => n,
-                None => std::thread::available_parallelism()
-                    .map(|n| n.get())
-                    .unwrap_or(1),
+            let threads = threads(a.threads, &|k| std::env::var(k).ok())?;
+            let shard = match a.shard.as_deref() {
+                Some(s) => Some(exec::Shard::parse(s, "--shard")?),
+                None => None,
             };
-            let shard = exec::Shard::resolve(a.shard.as_deref(), &|k| std::env::var(k).ok())?;
             let out = a
                 .out
                 .unwrap_or_else(|| PathBuf::from("runs").join(study.name()));
@@ -214,17 +249,91 @@ pub fn run(cmd: StudyCmd) -> anyhow::Result<()> {
             crate::outln!("  spec sha256 {}", s.hash());
             Ok(())
         }
-        StudyCmd::Summarize { dir, by, json } => summarize::run(&dir, by.as_deref(), json),
+        StudyCmd::Summarize {
+            dir,
+            by,
+            json,
+            allow_incomplete,
+        } => {
+            let d = integrity::open_verified(&dir, allow_incomplete)?;
+            warn_incomplete(&d);
+            summarize::run(&dir, by.as_deref(), json)
+        }
         StudyCmd::Rerun {
             dir,
             case,
             trajectory,
-        } => rerun::run(&dir, case, trajectory.as_deref()),
+            allow_incomplete,
+        } => {
+            let d = integrity::open_verified(&dir, allow_incomplete)?;
+            warn_incomplete(&d);
+            rerun::run(&dir, case, trajectory.as_deref())
+        }
+        StudyCmd::Status { dir, json } => status::run(&dir, json),
+        StudyCmd::Merge { out, dirs } => merge::run(&out, &dirs),
+    }
+}
+
+fn warn_incomplete(d: &integrity::VerifiedDataset) {
+    if d.missing > 0 {
+        eprintln!(
+            "warning: {}: incomplete: {} of {} cases on disk ({} parts missing)",
+            d.layout.root.display(),
+            d.rows(),
+            d.study.total(),
+            d.missing
+        );
+    }
+}
+
+/// The CPUs this process may use: `std::thread::available_parallelism` honours the CPU
+/// affinity mask (Slurm's task binding, `taskset`) and cgroup quotas (containers).
+fn machine_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// Worker threads: `--threads` (clamped to the machine), else `SLURM_CPUS_PER_TASK`, else
+/// the machine's count.
+pub fn threads(arg: Option<usize>, env: &dyn Fn(&str) -> Option<String>) -> anyhow::Result<usize> {
+    let machine = machine_threads();
+    match arg {
+        Some(0) => Err(InputError("--threads 0: expected at least 1".into()).into()),
+        Some(n) if n > machine => {
+            eprintln!(
+                "--threads {n}: this process may use {machine} CPU(s) (affinity, cgroup quota); using {machine}"
+            );
+            Ok(machine)
+        }
+        Some(n) => Ok(n),
+        None => match env("SLURM_CPUS_PER_TASK") {
+            Some(v) => match v.trim().parse::<usize>() {
+                Ok(n) if n > 0 => Ok(n.min(machine)),
+                _ => Err(InputError(format!(
+                    "environment SLURM_CPUS_PER_TASK={v:?}: expected a positive integer"
+                ))
+                .into()),
+            },
+            None => Ok(machine),
+        },
     }
 }
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn threads_follow_slurm_and_stay_within_the_machine() {
+        let machine = super::machine_threads();
+        let none = |_: &str| None;
+        let slurm = |k: &str| (k == "SLURM_CPUS_PER_TASK").then(|| "1".to_string());
+        assert_eq!(super::threads(None, &none).unwrap(), machine);
+        assert_eq!(super::threads(None, &slurm).unwrap(), 1);
+        assert_eq!(super::threads(Some(1), &slurm).unwrap(), 1);
+        assert_eq!(super::threads(Some(usize::MAX), &none).unwrap(), machine);
+        assert!(super::threads(Some(0), &none).is_err());
+        let bad = |_: &str| Some("two".to_string());
+        assert!(super::threads(None, &bad).is_err());
+    }
+
     #[test]
     fn embedded_nightly_is_valid() {
         let s = super::load(None).unwrap();
