@@ -5,3 +5,5 @@
 mod simulate;
 #[path = "cli/study.rs"]
 mod study;
+#[path = "cli/cluster.rs"]
+mod cluster;

@@ -112,6 +112,8 @@ struct Cursor {
     /// A part seen held by a live lease during this pass.
     live_seen: bool,
     current: Option<Current>,
+    /// No more claims (the run is stopping).
+    closed: bool,
 }
 
 /// The shared claimer of a run.
@@ -134,6 +136,7 @@ impl<'a> Claimer<'a> {
                 next: 0,
                 live_seen: false,
                 current: None,
+                closed: false,
             }),
         }
     }
@@ -146,6 +149,9 @@ impl<'a> Claimer<'a> {
             .lock()
             .map_err(|_| anyhow::anyhow!("claimer poisoned"))?;
         loop {
+            if c.closed {
+                return Ok(Next::Done);
+            }
             if let Some(cur) = c.current.as_mut() {
                 while cur.next_id < cur.end {
                     let id = cur.next_id;
@@ -174,6 +180,13 @@ impl<'a> Claimer<'a> {
                 }
                 None => return Ok(Next::Done),
             }
+        }
+    }
+
+    /// Stops claiming: waits for a claim in progress, then every call answers [`Next::Done`].
+    pub fn close(&self) {
+        if let Ok(mut c) = self.cursor.lock() {
+            c.closed = true;
         }
     }
 

@@ -256,15 +256,35 @@ pub fn run_study(study: &Study, cfg: &RunConfig) -> Result<()> {
         parts_written: 0,
         cases_run: 0,
     };
-    let res = execute(study, cfg, &layout, scope, &progress, &signals, &mut tally);
+    let interrupted = |tally: &Tally, sig: i32| -> std::convert::Infallible {
+        if let Ok(p) = progress.lock() {
+            p.finish();
+        }
+        let m = finish(study, cfg, &layout, tally, "interrupted");
+        let shown = cfg.out.display();
+        match m {
+            Ok(m) => eprintln!(
+                "interrupted: {} of {} cases on disk in {shown}; run `tether study run SPEC --out {shown}` again to finish (any number of workers may)",
+                m.cases_on_disk, m.cases_total
+            ),
+            Err(e) => eprintln!("interrupted; {shown}: {e:#}"),
+        }
+        std::process::exit(128 + sig); // 128 + the signal, as a shell reports it
+    };
+    let res = execute(
+        study,
+        cfg,
+        &layout,
+        scope,
+        &progress,
+        &signals,
+        &mut tally,
+        &interrupted,
+    );
     if let Ok(p) = progress.lock() {
         p.finish();
     }
-    let status = match (&res, signals.received()) {
-        (Err(_), _) => "error",
-        (Ok(()), Some(_)) => "interrupted",
-        (Ok(()), None) => "complete",
-    };
+    let status = if res.is_err() { "error" } else { "complete" };
     let m = finish(study, cfg, &layout, &tally, status);
     if let Err(e) = res {
         return Err(e.context(format!(
@@ -274,21 +294,13 @@ pub fn run_study(study: &Study, cfg: &RunConfig) -> Result<()> {
         )));
     }
     let m = m?;
-    if let Some(sig) = signals.received() {
-        eprintln!(
-            "interrupted: {} of {} cases on disk in {}; run `tether study run SPEC --out {}` again to finish (any number of workers may)",
-            m.cases_on_disk,
-            m.cases_total,
-            cfg.out.display(),
-            cfg.out.display()
-        );
-        std::process::exit(128 + sig); // 128 + the signal, as a shell reports it
-    }
     report(study, cfg, &m, &tally)
 }
 
-/// The pool, the writer and the claimer; returns when the scope is done, on a stop (without
-/// waiting for cases in flight) or on the first error.
+/// The pool, the writer and the claimer; returns when the scope is done or on the first error.
+/// On a signal it calls `interrupted` as soon as the writer has journaled and released, without
+/// waiting for the cases in flight.
+#[allow(clippy::too_many_arguments)]
 fn execute(
     study: &Study,
     cfg: &RunConfig,
@@ -297,6 +309,7 @@ fn execute(
     progress: &Mutex<Progress>,
     signals: &Signals,
     tally: &mut Tally,
+    interrupted: &dyn Fn(&Tally, i32) -> std::convert::Infallible,
 ) -> Result<()> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(cfg.threads)
@@ -334,8 +347,11 @@ fn execute(
         if r.is_err() {
             stop.store(true, Ordering::SeqCst);
         }
-        if signals.received().is_some() {
-            return r; // cases in flight are abandoned: the caller exits
+        if r.is_err() || signals.received().is_some() {
+            claimer.close();
+        }
+        if let (Ok(()), Some(sig)) = (&r, signals.received()) {
+            match interrupted(tally, sig) {} // exits: cases in flight are abandoned
         }
         let _ = workers.join();
         r
@@ -356,7 +372,10 @@ fn work(
         });
         match next {
             Ok(Next::Case(id)) => {
-                if tx.send(Msg::Case(Box::new(run_case(study, id, false)))).is_err() {
+                if tx
+                    .send(Msg::Case(Box::new(run_case(study, id, false))))
+                    .is_err()
+                {
                     break;
                 }
             }
@@ -413,7 +432,8 @@ fn finish(
 }
 
 /// Leases and journals of finished parts that nobody live holds (a worker killed between
-/// publishing a part and cleaning up after it).
+/// publishing a part and cleaning up after it), and any lease this process still holds (the
+/// writer has stopped: a part claimed in the last instant of a stop).
 fn remove_leftovers(layout: &Layout, study: &Study) {
     for (sub, ext) in [("leases", "lease"), ("journal", "jnl")] {
         let Ok(rd) = std::fs::read_dir(layout.sub(sub)) else {
@@ -424,9 +444,9 @@ fn remove_leftovers(layout: &Layout, study: &Study) {
             let Some(p) = parse_part_file(&name, ext).filter(|p| *p < study.parts()) else {
                 continue;
             };
-            let live_other = matches!(lease::state(layout, p), lease::State::Live(..))
-                && !lease::held(layout, p);
-            if layout.cases(p).exists() && !live_other {
+            let mine = lease::held(layout, p);
+            let live_other = !mine && matches!(lease::state(layout, p), lease::State::Live(..));
+            if (layout.cases(p).exists() && !live_other) || (ext == "lease" && mine) {
                 let _ = std::fs::remove_file(e.path());
             }
         }

@@ -133,13 +133,8 @@ fn join(study: &Study, out: &Path, resume: bool) -> Result<Layout> {
         return Err(InputError(format!("--out {shown}: its study.toml vanished")).into());
     };
     if old.hash() != study.hash() {
-        let what = if resume {
-            "--resume refused: it was started from a different spec"
-        } else {
-            "holds another study"
-        };
         return Err(InputError(format!(
-            "--out {shown}: {what} (`{}`, spec sha256 {}; this spec: {}): use another --out, or --force to replace it",
+            "--out {shown}: holds another study: it was started from a different spec (`{}`, spec sha256 {}; this spec: {}): use another --out, or --force to replace it",
             old.name(),
             &old.hash()[..16],
             &study.hash()[..16]

@@ -23,6 +23,13 @@ fn journal_rows(s: &Scan, p: u64) -> u64 {
         .map_or(0, |r| r.rows.len() as u64)
 }
 
+/// Rows finished in `dir`: in part files plus in journals (sizes checked, not checksums).
+pub fn rows_done(dir: &Path) -> Result<u64> {
+    let s = scan(dir, Check::Sizes)?;
+    let journaled: u64 = s.journals.iter().map(|(p, _)| journal_rows(&s, *p)).sum();
+    Ok(s.rows() + journaled)
+}
+
 /// The status as JSON.
 pub fn to_json(s: &Scan) -> serde_json::Value {
     let mut outcomes: BTreeMap<String, u64> = BTreeMap::new();
