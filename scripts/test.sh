@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The project's one test command (README, .ci/run): installs what the tests need and runs every
 # test — the Rust unit, physics, paper and CLI tests, the Python dataset-reader and SciPy-peer
-# tests against the real libraries, and a smoke run of the benches so they cannot rot.
+# tests against the real libraries, a smoke run of the benches so they cannot rot, and (as
+# root) study job arrays on a real single-node Slurm cluster.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -20,5 +21,12 @@ echo "== pytest"
 cargo build --profile ci -p tether-runner
 export TETHER_BIN="$PWD/target/ci/tether"
 "$venv/bin/python" -m pytest -q tests/python $(ls benches/peers/test_*.py 2>/dev/null || true)
+
+echo "== Slurm: job arrays into one dataset directory on a single-node cluster (needs root)"
+if [ "$(id -u)" = 0 ]; then
+  TETHER_BIN="$TETHER_BIN" scripts/slurm/test.sh
+else
+  echo "skipped: not root (scripts/slurm/test.sh installs and starts slurm-wlm and munge)"
+fi
 
 echo "== all tests passed"

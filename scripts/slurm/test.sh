@@ -37,11 +37,16 @@ chmod 755 "$work"
 pids=()
 cleanup() {
   local rc=$?
-  if command -v scancel >/dev/null && [ -f "$work/slurm.conf" ]; then
+  if [ "${#pids[@]}" -ge 3 ]; then
+    # Jobs first (their slurmstepd needs slurmd to finish), then the daemons.
     SLURM_CONF=$work/slurm.conf scancel --quiet --user=root 2>/dev/null || true
+    for _ in $(seq 60); do
+      [ -z "$(SLURM_CONF=$work/slurm.conf squeue -h 2>/dev/null)" ] && break
+      sleep 0.5
+    done
   fi
-  for p in "${pids[@]}"; do
-    kill "$p" 2>/dev/null || true
+  for ((i = ${#pids[@]} - 1; i >= 0; i--)); do
+    kill "${pids[$i]}" 2>/dev/null || true
   done
   for p in "${pids[@]}"; do
     wait "$p" 2>/dev/null || true
@@ -57,12 +62,12 @@ trap cleanup EXIT
 
 echo "== munge"
 mkdir -p "$work/munge"
-chmod 700 "$work/munge"
+chmod 755 "$work/munge"
 dd if=/dev/urandom of="$work/munge/munge.key" bs=1024 count=1 status=none
 chmod 400 "$work/munge/munge.key"
 munged -F --force --key-file="$work/munge/munge.key" --socket="$work/munge/munge.sock" \
   --pid-file="$work/munge/munged.pid" --log-file="$work/munged.log" \
-  --seed-file="$work/munge/munged.seed" &
+  --seed-file="$work/munge/munged.seed" 2>"$work/munged.out" &
 pids+=($!)
 for _ in $(seq 50); do [ -S "$work/munge/munge.sock" ] && break; sleep 0.1; done
 
@@ -191,7 +196,7 @@ check "$work/A" A 4
 echo "== B: one task cancelled mid-run, then all; the cancelled task resubmitted alone"
 job=$(submit "$work/B" 0-3)
 for _ in $(seq 600); do
-  n=$(ls "$work/B/cases" 2>/dev/null | wc -l)
+  n=$( (ls "$work/B/cases" 2>/dev/null || true) | wc -l)
   [ "$n" -ge 4 ] && break
   sleep 0.1
 done
@@ -200,11 +205,11 @@ sleep 1
 scancel "$job"
 wait_job "$job"
 set +e
-"$tether" study status "$work/B" >/dev/null
+"$tether" study status "$work/B" >/dev/null 2>&1
 code=$?
 set -e
 [ "$code" = 3 ] || { echo "B: expected an incomplete dataset (exit 3) after scancel, got $code"; exit 1; }
-"$tether" study status "$work/B" | sed -n '2,3p'
+{ "$tether" study status "$work/B" 2>/dev/null || true; } | sed -n '2,6p'
 job=$(submit "$work/B" 2)
 wait_job "$job"
 check "$work/B" B
