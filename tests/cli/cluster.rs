@@ -597,3 +597,44 @@ cases_per_part = 1000
     assert!(err.contains("cases_per_part"), "{err}");
     assert!(!out.exists());
 }
+
+#[test]
+fn a_full_disk_names_the_part_and_leaves_a_true_manifest_and_no_temporaries() {
+    let t = tempfile::tempdir().unwrap();
+    let disk = t.path().join("disk");
+    std::fs::create_dir(&disk).unwrap();
+    // A 300 kB file system (needs root; skipped elsewhere).
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=300k", "tmpfs", s(&disk)])
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|st| st.success());
+    if !mounted {
+        eprintln!("skipped: cannot mount a small tmpfs (not root)");
+        return;
+    }
+    let text = QUICK.replace("cases = 40", "cases = 400").replace(
+        "first = 3\nsample_interval_s = 200",
+        "first = 400\nsample_interval_s = 10",
+    );
+    let spec = write_spec(t.path(), "full.toml", &text);
+    let out = disk.join("d");
+    let o = run(&["study", "run", s(&spec), "--out", s(&out), "--quiet"]);
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    let manifest = std::fs::read_to_string(out.join("manifest.json")).ok();
+    let tmp: Vec<_> = std::fs::read_dir(out.join(".tmp")).unwrap().collect();
+    let (_, v) = status(&out);
+    let _ = Command::new("umount").arg(s(&disk)).status();
+    assert_eq!(o.status.code(), Some(1), "a runtime fault: {err}");
+    assert!(
+        err.contains("part 0 (case ids 0..4)") && err.contains("No space left"),
+        "{err}"
+    );
+    assert!(tmp.is_empty(), "stray temporaries: {tmp:?}");
+    assert_eq!(v["problems"].as_array().map(Vec::len), Some(0), "{v}");
+    if let Some(m) = manifest {
+        let m: serde_json::Value = serde_json::from_str(&m).unwrap();
+        assert_eq!(m["status"], "interrupted", "{m}");
+        assert_eq!(m["cases_on_disk"], v["cases_on_disk"], "{m}");
+    }
+}

@@ -176,10 +176,16 @@ impl<'a> Writer<'a> {
         let rec_text = serde_json::to_string_pretty(&rec)? + "\n";
         let l = self.layout;
         publish(l, &what, &l.record(part), rec_text.as_bytes())?;
-        if let Some(t) = &traj {
-            publish(l, &what, &l.trajectories(part), t)?;
+        let files = traj
+            .as_ref()
+            .map_or(Ok(()), |t| publish(l, &what, &l.trajectories(part), t))
+            .and_then(|()| publish(l, &what, &l.cases(part), &cases));
+        if files.is_err() {
+            // Nothing of an unpublished part stays behind (its journal does).
+            let _ = std::fs::remove_file(l.trajectories(part));
+            let _ = std::fs::remove_file(l.record(part));
         }
-        publish(l, &what, &l.cases(part), &cases)?;
+        files?;
         drop(open.journal);
         let _ = std::fs::remove_file(l.journal(part));
         lease::release(l, part);
