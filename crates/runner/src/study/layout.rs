@@ -11,7 +11,8 @@
 //! - `leases/part-NNNNNN.lease` — the claim of the worker computing the part (heartbeat: mtime);
 //! - `journal/part-NNNNNN.jnl` — finished rows of a part in progress (append-only, checksummed);
 //! - `runs/*.json` — one record per invocation that ended (cleanly or with an error);
-//! - `.tmp/` — in-flight files, named `<host>.<pid>.<nonce>.*` by the process that writes them.
+//! - `.tmp/` — in-flight files, named `<host>-<machine>.<pid>.<nonce>.*` by the process that
+//!   writes them.
 
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
@@ -222,7 +223,7 @@ pub fn write_synced(path: &Path, bytes: &[u8]) -> Result<()> {
         .with_context(|| format!("{}: cannot write", path.display()))
 }
 
-/// Removes this process's leftovers in `.tmp/` and those of processes known to be dead.
+/// Removes this process's leftovers in `.tmp/` and those of dead processes of this machine.
 pub fn clean_tmp(layout: &Layout) {
     let me = Owner::me();
     let Ok(rd) = std::fs::read_dir(layout.tmp()) else {
@@ -236,6 +237,8 @@ pub fn clean_tmp(layout: &Layout) {
         };
         let mine = name.starts_with(&me.tag());
         let same_host = host == me.tag().split('.').next().unwrap_or("");
+        // The host field carries a hash of the machine identity (boot id, PID namespace), so
+        // on a match the PID is meaningful.
         let dead = same_host
             && pid
                 .parse::<u32>()
