@@ -4,11 +4,10 @@
 
 use crate::RUN_WALL_LIMIT_S;
 use bytes::Bytes;
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use tether_core::{Params, RunOptions};
 use tether_runner::config;
-use tether_runner::study::dataset::batch_rows;
+use tether_runner::study::dataset::{batch_rows, read_bytes};
 use tether_runner::study::spec::Study;
 
 /// What is fuzzed.
@@ -171,20 +170,13 @@ fn run_bounded(p: &Params) {
 }
 
 fn parquet(input: &[u8]) -> Verdict {
-    let Ok(builder) = ParquetRecordBatchReaderBuilder::try_new(Bytes::copy_from_slice(input))
-    else {
-        return Verdict::Rejected;
-    };
-    let Ok(reader) = builder.with_batch_size(8192).build() else {
-        return Verdict::Rejected;
-    };
-    for batch in reader {
-        match batch {
-            Ok(b) => {
-                let _ = batch_rows(&b);
+    match read_bytes(Bytes::copy_from_slice(input), "fuzz.parquet") {
+        Ok(batches) => {
+            for b in &batches {
+                let _ = batch_rows(b);
             }
-            Err(_) => return Verdict::Rejected,
+            Verdict::Accepted { simulated: false }
         }
+        Err(_) => Verdict::Rejected,
     }
-    Verdict::Accepted { simulated: false }
 }

@@ -456,8 +456,21 @@ pub fn list_parts(dir: &Path) -> Result<Vec<(u64, PathBuf)>> {
 pub fn read_file(path: &Path, columns: Option<&[&str]>) -> Result<Vec<RecordBatch>> {
     let f =
         std::fs::File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
-    let mut b = ParquetRecordBatchReaderBuilder::try_new(f)
-        .with_context(|| format!("{}: not a Parquet file", path.display()))?;
+    guarded(&path.display().to_string(), || decode(f, columns))
+        .with_context(|| format!("{}: cannot read", path.display()))
+}
+
+/// As [`read_file`] from bytes in memory; `origin` names them in errors.
+pub fn read_bytes(bytes: bytes::Bytes, origin: &str) -> Result<Vec<RecordBatch>> {
+    guarded(origin, || decode(bytes, None)).with_context(|| format!("{origin}: cannot read"))
+}
+
+/// Decodes every batch of a Parquet source, optionally only the named columns (those present).
+fn decode<R: parquet::file::reader::ChunkReader + 'static>(
+    src: R,
+    columns: Option<&[&str]>,
+) -> Result<Vec<RecordBatch>> {
+    let mut b = ParquetRecordBatchReaderBuilder::try_new(src).context("not a Parquet file")?;
     if let Some(cols) = columns {
         let schema = b.schema().clone();
         let idx: Vec<usize> = cols
@@ -468,11 +481,21 @@ pub fn read_file(path: &Path, columns: Option<&[&str]>) -> Result<Vec<RecordBatc
         b = b.with_projection(mask);
     }
     let reader = b.with_batch_size(8192).build()?;
-    let mut out = Vec::new();
-    for batch in reader {
-        out.push(batch.with_context(|| format!("{}: cannot read", path.display()))?);
-    }
-    Ok(out)
+    Ok(reader.collect::<Result<Vec<_>, _>>()?)
+}
+
+/// Runs a Parquet decode so that a panic inside the parquet crate — it still has a few on
+/// corrupt input, found by the fuzzer — becomes an error naming the file instead of ending the
+/// program. Every Parquet read of the runner goes through here.
+pub fn guarded<T>(origin: &str, decode: impl FnOnce() -> Result<T>) -> Result<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(decode)).unwrap_or_else(|payload| {
+        let msg = payload
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_default();
+        anyhow::bail!("{origin}: corrupt Parquet file (the decoder failed: {msg})")
+    })
 }
 
 /// One value of a row, comparable bit for bit.

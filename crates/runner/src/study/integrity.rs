@@ -383,7 +383,9 @@ fn verify_file(path: &Path, sha: &str, bytes: u64, check: Check) -> Result<(), S
 /// The key-value metadata of a Parquet file's footer.
 pub fn footer(path: &Path) -> Result<BTreeMap<String, String>> {
     let f = std::fs::File::open(path)?;
-    let b = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)?;
+    let b = super::dataset::guarded(&path.display().to_string(), || {
+        Ok(parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)?)
+    })?;
     Ok(b.metadata()
         .file_metadata()
         .key_value_metadata()

@@ -180,13 +180,7 @@ fn split_len(b: &[u8]) -> Option<(&[u8], &[u8])> {
 }
 
 fn read_batches(bytes: &[u8]) -> Option<Vec<RecordBatch>> {
-    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(
-        bytes::Bytes::copy_from_slice(bytes),
-    )
-    .ok()?
-    .build()
-    .ok()?;
-    reader.collect::<Result<Vec<_>, _>>().ok()
+    super::dataset::read_bytes(bytes::Bytes::copy_from_slice(bytes), "journal record").ok()
 }
 
 /// Splits batches (first column `case_id`, rows grouped by case) into one batch per case.
