@@ -205,7 +205,8 @@ fn segment(
     (rtol, atol): (f64, f64),
 ) -> Result<SegEnd, String> {
     let n = y0.len();
-    let pb = OdeBuilder::<M>::new()
+    let max_steps = rhs.borrow().model.params.solver.max_steps as usize;
+    let mut pb = OdeBuilder::<M>::new()
         .t0(t0)
         .rtol(rtol)
         .atol(vec![atol; n])
@@ -231,6 +232,8 @@ fn segment(
         )
         .build()
         .map_err(|e| e.to_string())?;
+    // diffsol's default budget is 5000 steps per solve; use tether's per-run budget.
+    pb.ode_options.max_number_timesteps = max_steps;
     let e = |e: diffsol::DiffsolError| e.to_string();
     match method {
         Method::Bdf => step_to_event(pb.bdf::<Ls>().map_err(e)?, t_end),
