@@ -27,6 +27,7 @@ Usage:
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -53,7 +54,7 @@ REFINE = 32
 # that runs past completion into the singular end of a retrieval (length -> 0) fails fast (or
 # returns non-finite states) and is retried shorter.
 MXSTEP_LSODA = 500
-MXSTEP_DOP853 = 20000
+MXSTEP_DOP853 = 3000
 
 
 @cfunc(lsoda_sig, error_model="numpy")
@@ -119,19 +120,22 @@ def locate(method, ta, za, tb, data, nd, rtol, atol, slack_on, event_tol, g, dz,
 
 
 @njit(error_model="numpy")
-def chunk_grid(t, z, data, grid_s, m, t_end):
+def chunk_grid(t, z, lat, data, grid_s, m, t_end):
     """Output grid of the next integrator call: m grid intervals from t, cut at the time limit
-    and at a point a little past the completion predicted from the reel rate. The retrieval
-    cannot be integrated far past completion (the length reaches zero completion_length / |u1|
+    and at a point a little past the completion predicted from the reel speed. The retrieval
+    cannot be integrated far past completion (the length reaches zero completion_length / speed
     later, 9 s at 1 m/s, shorter than the event grid), so the last point is placed half that
-    margin after the predicted completion."""
+    margin after the predicted completion. Once the axial thruster is on, the reel-speed servo
+    drives the speed to the final rate, so the larger of the two is used."""
     nu = int(data[nm.S_NU])
     ts = t + grid_s * np.arange(m + 1)
     ts[m] = min(ts[m], t_end)
-    u1 = z[nu + 3]
-    if data[nm.S_LOCKED] == 0.0 and u1 < 0.0:
+    speed = -z[nu + 3]
+    if lat[2] != 0.0:
+        speed = max(speed, data[nm.S_VF])
+    if data[nm.S_LOCKED] == 0.0 and speed > 0.0:
         lc = data[nm.S_COMPLETE]
-        t_stop = t + (z[0] - lc) / (-u1) + 0.5 * lc / (-u1)
+        t_stop = t + (z[0] - lc) / speed + 0.5 * lc / speed
         if t_stop < ts[m]:
             k = 0
             while ts[k + 1] < t_stop:
@@ -162,7 +166,7 @@ def run(method, z0, data, rtol, atol, grid_s, chunk_s, event_tol):
     per_chunk = max(int(chunk_s / grid_s), 1)
     m = per_chunk
     while t < t_end:
-        ts = chunk_grid(t, z, data, grid_s, m, t_end)
+        ts = chunk_grid(t, z, lat, data, grid_s, m, t_end)
         zs, ok = integrate(method, z, ts, data, rtol, atol)
         if not ok:
             # Non-finite state or step budget: retry a shorter chunk, whose grid then still
@@ -201,6 +205,20 @@ def run(method, z0, data, rtol, atol, grid_s, chunk_s, event_tol):
 OUTCOMES = ["completed", "slack", "wrapup", "timeout", "failed"]
 
 
+@contextlib.contextmanager
+def stdout_to_stderr():
+    """numbalsoda's C integrators print their warnings on file descriptor 1: send them to 2, so
+    that the JSON on stdout stays clean."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 def prepare(P: dict):
     """(data array with an empty tail, scaled initial state, model) for a parameter tree."""
     model = scipy_peer.Model(P)
@@ -214,10 +232,11 @@ def simulate(P: dict, method="LSODA", rtol=1e-6, atol=1e-8, grid_s=20.0, chunk_s
     with `wall_s` the time of the compiled run alone (set-up in NumPy excluded)."""
     data, z0, model = prepare(P)
     nd = nm.data_len(model.nu)
-    t0 = time.perf_counter()
-    code, t_end, t_ret, t_slack, z = run(METHODS[method], z0, data, rtol, atol, grid_s, chunk_s,
-                                         P["solver"]["event_tol_s"])
-    wall = time.perf_counter() - t0
+    with stdout_to_stderr():
+        t0 = time.perf_counter()
+        code, t_end, t_ret, t_slack, z = run(METHODS[method], z0, data, rtol, atol, grid_s, chunk_s,
+                                             P["solver"]["event_tol_s"])
+        wall = time.perf_counter() - t0
     nu = model.nu
     imp = z[2 * nu + 6:2 * nu + 9]
     return {
