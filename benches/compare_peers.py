@@ -88,7 +88,7 @@ class Peers:
             for m in ["bdf", "esdirk34", "tr_bdf2"]:
                 self.impls[f"diffsol {m}"] = lambda p, rt, n, m=m: jrun(
                     [DIFFSOL, "--preset", p, "--method", m, "--rtol", f"{rt:g}", "--atol", f"{rt * 1e-2:g}", "--reps", str(n)])
-        sys.path.insert(0, os.path.join(PEERS, "numbalsoda"))
+        sys.path.insert(0, os.path.join(PEERS, "numbalsoda-peer"))
         sys.path.insert(0, os.path.join(PEERS, "sundials"))
         if "numbalsoda" not in skip:
             import numbalsoda_peer as nb

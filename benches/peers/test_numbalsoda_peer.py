@@ -1,4 +1,4 @@
-"""Agreement test: the numbalsoda peer (numbalsoda/numbalsoda_peer.py — the numba port of the
+"""Agreement test: the numbalsoda peer (numbalsoda-peer/numbalsoda_peer.py — the numba port of the
 SciPy peer's model, an implementation independent of tether-core, integrated by numbalsoda's
 LSODA and DOP853 at rtol 1e-7 with events on a 20 s grid refined to 1e-6 s) agrees with
 `tether simulate` (dopri5, rtol 1e-6) on the paper presets: same outcome, and retrieval/slack
@@ -16,7 +16,7 @@ pytest.importorskip("numba", reason="numba not installed (pip install numba)")
 pytest.importorskip("numbalsoda", reason="numbalsoda not installed: it builds from source with "
                     "gfortran (Debian package); benches/peers/setup.sh installs both")
 import os, sys  # noqa: E401,E402
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "numbalsoda"))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "numbalsoda-peer"))
 import numbalsoda_peer  # noqa: E402
 
 # Errors against tether DOP853 at rtol 1e-12 at these settings are below 5e-5 (compare_peers.py);

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""SUNDIALS CVODE peer of `tether`: the numba-compiled model of ../numba/numba_model.py (an
+"""SUNDIALS CVODE peer of `tether`: the numba-compiled model of ../numba_rhs/numba_model.py (an
 **independent implementation**, a port of ../scipy_peer.py — not tether-core) integrated by
 CVODE (variable-order BDF, Newton with a dense finite-difference Jacobian; or Adams) through
 `scikit-sundae` (pip wheel, bundles SUNDIALS), with CVODE's own root finding for tether's seven
@@ -30,7 +30,7 @@ import numpy as np
 from sksundae.cvode import CVODE
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(os.path.dirname(HERE), "numba"))
+sys.path.insert(0, os.path.join(os.path.dirname(HERE), "numba_rhs"))
 import numba_model as nm  # noqa: E402
 import scipy_peer  # noqa: E402  (put on sys.path by numba_model)
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""numbalsoda peer of `tether`: the numba-compiled model of ../numba/numba_model.py (an
+"""numbalsoda peer of `tether`: the numba-compiled model of ../numba_rhs/numba_model.py (an
 **independent implementation**, a port of ../scipy_peer.py — not tether-core) integrated by
 numbalsoda's LSODA (ODEPACK, Adams/BDF switching) or DOP853 (Hairer), with the whole retrieval —
 integrator calls, event search, latches and restarts — inside one `numba.njit` function, so no
@@ -17,8 +17,9 @@ all evaluations are counted, the ones the integrators make through a counter in 
 and the driver's own. numbalsoda reports no step counts, so `steps` is null.
 
 Install: `pip install numbalsoda` builds from source and needs gfortran (Debian `gfortran`);
-about 40 s here. numba compilation of the driver (~30 s the first time, cached after) is not
-timed: timings are the best of `--reps` runs after one warm-up run.
+about 40 s here. numba compilation is not timed: the model is cached on disk, the driver is
+compiled in every process (~10 s; numba cannot cache functions that hold the C callback's
+address): timings are the best of `--reps` runs after one warm-up run.
 
 Usage:
   numbalsoda_peer.py --preset paper-thrust [--method LSODA|DOP853] [--rtol 1e-6] [--atol 1e-8]
@@ -39,7 +40,7 @@ from numba import carray, cfunc, njit
 from numbalsoda import dop853, lsoda, lsoda_sig
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(os.path.dirname(HERE), "numba"))
+sys.path.insert(0, os.path.join(os.path.dirname(HERE), "numba_rhs"))
 import numba_model as nm  # noqa: E402
 import scipy_peer  # noqa: E402  (put on sys.path by numba_model)
 
