@@ -10,4 +10,7 @@ if ! python3 -c "import numpy, scipy" 2>/dev/null; then
 fi
 cargo build --release -q -p tether-runner >&2
 (cd benches/peers/rust-ode && CARGO_TARGET_DIR=../../../target/peer cargo build --release -q) >&2
-exec python3 benches/compare.py "$@"
+python3 benches/compare.py "$@"
+# Compiled peers (numba + numbalsoda/CVODE, diffsol): built and installed by setup.sh.
+benches/peers/setup.sh >&2
+target/peers-venv/bin/python benches/compare_peers.py $( [[ " $* " == *" --quick "* ]] && echo --quick )
