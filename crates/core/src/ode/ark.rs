@@ -3,7 +3,8 @@
 //! accurate, gamma = 1/4) integrates `A y`, the explicit tableau integrates `N`. Because A is
 //! constant every implicit stage is one LINEAR solve with `I - h*gamma*A`, LU-factorised
 //! (partial pivoting, preallocated) once per new step size. Embedded 3rd-order error estimate,
-//! and Kennedy & Carpenter's 3rd-order dense output.
+//! and Kennedy & Carpenter's 3rd-order dense output; the step-size control is the shared
+//! [`Adaptive`] driver.
 //!
 //! Sources of the coefficient VALUES: Kennedy & Carpenter, Appl. Numer. Math. 44 (2003)
 //! 139–181, as tabulated in SUNDIALS ARKODE (`ARK436L2SA_ERK_6_3_4`, `ARK436L2SA_DIRK_6_3_4`,
@@ -15,10 +16,8 @@
 // Index loops mirror the published formulas in these numeric kernels.
 #![allow(clippy::needless_range_loop)]
 
-use super::{
-    all_finite, error_norm, initial_step, plan_attempt, Controller, OdeError, SplitSystem, Stats,
-    StepState, Stepper, StepperOptions, MAX_NONFINITE_RETRIES,
-};
+use super::adaptive::{all_finite, error_norm, Adaptive, ControlParams, RkScheme, SchemeInfo};
+use super::{SplitSystem, Stats, Tolerances};
 
 const S: usize = 6;
 /// Diagonal of the ESDIRK tableau.
@@ -85,7 +84,7 @@ const BSTAR: [[f64; S]; 3] = [
      -3.48610842101883],
 ];
 
-/// ARK4(3)6L\[2\]SA IMEX stepper for [`SplitSystem`]s.
+/// ARK4(3)6L\[2\]SA IMEX stepper for [`SplitSystem`]s under the shared [`Adaptive`] driver.
 ///
 /// Work per accepted step: 6 evaluations of `nonlinear` (5 per rejected retry: the first stage
 /// is reused), 5 triangular solves, 6 products with A, and one LU factorisation of
@@ -93,15 +92,13 @@ const BSTAR: [[f64; S]; 3] = [
 /// save factorisations, as in Hairer's RADAU5). `Stats::rhs_evals` counts `nonlinear` calls
 /// (`rhs` is never called). Controller: safety 0.9, ratio in [0.2, 5], exponent 1/4.
 /// Dense output is Kennedy & Carpenter's 3rd-order interpolant.
+pub type Ark436 = Adaptive<Ark436Scheme>;
+
+/// The ARK4(3)6L\[2\]SA stages, linear solves, error estimate and dense output (see
+/// [`Ark436`]).
 #[derive(Clone, Debug)]
-pub struct Ark436 {
+pub struct Ark436Scheme {
     n: usize,
-    opts: StepperOptions,
-    ctrl: Controller,
-    st: StepState,
-    t: f64,
-    t_prev: f64,
-    h_acc: f64,
     /// A, row-major n*n.
     a: Vec<f64>,
     /// LU factors of I - h*GAMMA*A (row-major, unit lower L below the diagonal).
@@ -110,8 +107,6 @@ pub struct Ark436 {
     /// Step size of the current factorisation (NaN = none).
     h_lu: f64,
     lu_ok: bool,
-    y: Vec<f64>,
-    y_new: Vec<f64>,
     z: Vec<f64>,
     err: Vec<f64>,
     /// Explicit stage derivatives N_i, S blocks of n; block 0 = N(t, y) between steps.
@@ -120,7 +115,8 @@ pub struct Ark436 {
     kl: Vec<f64>,
     /// Dense output: y_prev then 3 coefficient vectors.
     cont: Vec<f64>,
-    stats: Stats,
+    /// Scratch of `eval_full`.
+    tmp: Vec<f64>,
 }
 
 fn matvec(a: &[f64], x: &[f64], out: &mut [f64]) {
@@ -131,54 +127,42 @@ fn matvec(a: &[f64], x: &[f64], out: &mut [f64]) {
     }
 }
 
-impl Ark436 {
-    /// Allocates a stepper for systems of dimension `dim` (intended for small dense A,
-    /// dim <= ~50). Call [`Stepper::reset`] before stepping (it reads A).
-    pub fn new(dim: usize, opts: StepperOptions) -> Self {
-        Ark436 {
+impl SchemeInfo for Ark436Scheme {
+    /// Intended for small dense A (dim <= ~50).
+    fn new(dim: usize) -> Self {
+        Ark436Scheme {
             n: dim,
-            opts,
-            ctrl: Controller::new(0.25, 0.0, 0.2, 5.0),
-            st: StepState::new(),
-            t: 0.0,
-            t_prev: 0.0,
-            h_acc: 0.0,
             a: vec![0.0; dim * dim],
             lu: vec![0.0; dim * dim],
             piv: vec![0; dim],
             h_lu: f64::NAN,
             lu_ok: false,
-            y: vec![0.0; dim],
-            y_new: vec![0.0; dim],
             z: vec![0.0; dim],
             err: vec![0.0; dim],
             kn: vec![0.0; S * dim],
             kl: vec![0.0; S * dim],
             cont: vec![0.0; 4 * dim],
-            stats: Stats::default(),
+            tmp: vec![0.0; dim],
         }
     }
-
-    /// The options in use.
-    pub fn options(&self) -> &StepperOptions {
-        &self.opts
+    fn control() -> ControlParams {
+        ControlParams {
+            expo: 0.25,
+            beta: 0.0,
+            fac_min: 0.2,
+            fac_max: 5.0,
+            hold_below: 1.2,
+            init_order: 4,
+        }
     }
+}
 
-    /// Size of the last accepted step.
-    pub fn h_last(&self) -> f64 {
-        self.h_acc
-    }
-
-    /// Proposed size of the next step.
-    pub fn h_next(&self) -> f64 {
-        self.st.h
-    }
-
+impl Ark436Scheme {
     /// Factorises M = I - h*GAMMA*A in place with partial pivoting. Returns false if M is
     /// singular or non-finite.
-    fn factor(&mut self, h: f64) -> bool {
+    fn factor(&mut self, h: f64, stats: &mut Stats) -> bool {
         let n = self.n;
-        self.stats.lu_decomps += 1;
+        stats.lu_decomps += 1;
         self.h_lu = h;
         let m = &mut self.lu;
         for i in 0..n {
@@ -243,64 +227,51 @@ impl Ark436 {
             x[i] = s / lu[i * n + i];
         }
     }
+}
 
-    fn start<Sy: SplitSystem + ?Sized>(&mut self, sys: &mut Sy) {
+impl<Sy: SplitSystem + ?Sized> RkScheme<Sy> for Ark436Scheme {
+    /// Reads A, evaluates N(t, y) and A y.
+    fn start(&mut self, sys: &mut Sy, t: f64, y: &[f64], stats: &mut Stats) -> bool {
         let n = self.n;
-        assert_eq!(sys.dim(), n, "system dimension differs from the stepper's");
         sys.linear_part(&mut self.a);
         self.h_lu = f64::NAN;
         self.lu_ok = false;
-        sys.nonlinear(self.t, &self.y, &mut self.kn[..n]);
-        matvec(&self.a, &self.y, &mut self.kl[..n]);
-        self.stats.rhs_evals += 1;
-        self.st.bad_start =
-            !all_finite(&self.y) || !all_finite(&self.kn[..n]) || !all_finite(&self.a);
-        self.st.h = match self.opts.h_init {
-            Some(h) => h.min(self.opts.h_max),
-            None if self.st.bad_start => 0.0,
-            None => {
-                self.stats.rhs_evals += 1;
-                // f0 = A y + N(t, y) into err (scratch).
-                for i in 0..n {
-                    self.err[i] = self.kn[i] + self.kl[i];
-                }
-                let a = &self.a;
-                let (f1, rest) = self.kn[n..].split_at_mut(n);
-                let tmp = &mut rest[..n];
-                initial_step(
-                    |t, y, f| {
-                        sys.nonlinear(t, y, f);
-                        matvec(a, y, tmp);
-                        for (fi, ti) in f.iter_mut().zip(tmp.iter()) {
-                            *fi += ti;
-                        }
-                    },
-                    self.t,
-                    &self.y,
-                    &self.err,
-                    4,
-                    &self.opts.tol,
-                    self.opts.h_max,
-                    &mut self.z,
-                    f1,
-                )
-            }
-        };
-        self.ctrl.reset();
-        self.st.attempts = 0;
-        self.st.last_rejected = false;
-        self.st.initialized = true;
-        self.t_prev = self.t;
-        self.h_acc = 0.0;
-        self.cont[..n].copy_from_slice(&self.y);
+        sys.nonlinear(t, y, &mut self.kn[..n]);
+        matvec(&self.a, y, &mut self.kl[..n]);
+        stats.rhs_evals += 1;
+        self.cont[..n].copy_from_slice(y);
         self.cont[n..].fill(0.0);
+        all_finite(&self.kn[..n]) && all_finite(&self.a)
     }
 
-    /// Stages 2..6, y_new and the error norm for step size h (NaN on non-finite values or a
-    /// singular iteration matrix).
-    fn attempt<Sy: SplitSystem + ?Sized>(&mut self, sys: &mut Sy, h: f64) -> f64 {
+    fn start_derivative(&self, f0: &mut [f64]) {
+        for i in 0..self.n {
+            f0[i] = self.kn[i] + self.kl[i];
+        }
+    }
+
+    fn eval_full(&mut self, sys: &mut Sy, t: f64, y: &[f64], f: &mut [f64]) {
+        sys.nonlinear(t, y, f);
+        matvec(&self.a, y, &mut self.tmp);
+        for (fi, ti) in f.iter_mut().zip(self.tmp.iter()) {
+            *fi += ti;
+        }
+    }
+
+    /// Stages 2..6, y_new and the error norm (NaN on non-finite values or a singular
+    /// iteration matrix).
+    fn attempt(
+        &mut self,
+        sys: &mut Sy,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        y_new: &mut [f64],
+        tol: &Tolerances,
+        stats: &mut Stats,
+    ) -> f64 {
         let n = self.n;
-        if self.h_lu != h && !self.factor(h) {
+        if self.h_lu != h && !self.factor(h, stats) {
             return f64::NAN;
         }
         if !self.lu_ok {
@@ -308,7 +279,7 @@ impl Ark436 {
         }
         for s in 1..S {
             // z = y + h sum_{j<s} (AE[s][j] N_j + AI[s][j] L_j)
-            self.z.copy_from_slice(&self.y);
+            self.z.copy_from_slice(y);
             for j in 0..s {
                 let (ce, ci) = (h * AE[s][j], h * AI[s][j]);
                 let knj = &self.kn[j * n..(j + 1) * n];
@@ -319,9 +290,9 @@ impl Ark436 {
             }
             Self::solve(&self.lu, &self.piv, &mut self.z);
             matvec(&self.a, &self.z, &mut self.kl[s * n..(s + 1) * n]);
-            sys.nonlinear(self.t + C[s] * h, &self.z, &mut self.kn[s * n..(s + 1) * n]);
+            sys.nonlinear(t + C[s] * h, &self.z, &mut self.kn[s * n..(s + 1) * n]);
         }
-        self.stats.rhs_evals += (S - 1) as u64;
+        stats.rhs_evals += (S - 1) as u64;
         for i in 0..n {
             let (mut sb, mut se) = (0.0, 0.0);
             for j in 0..S {
@@ -329,27 +300,36 @@ impl Ark436 {
                 sb += B[j] * kj;
                 se += (B[j] - BHAT[j]) * kj;
             }
-            self.y_new[i] = self.y[i] + h * sb;
+            y_new[i] = y[i] + h * sb;
             self.err[i] = h * se;
         }
-        if !all_finite(&self.y_new) || !all_finite(&self.err) {
+        if !all_finite(y_new) || !all_finite(&self.err) {
             return f64::NAN;
         }
-        error_norm(&self.err, &self.y, &self.y_new, &self.opts.tol)
+        error_norm(&self.err, y, y_new, tol)
     }
 
-    /// Builds the dense output, moves to the new point and evaluates its first stage.
-    /// Returns false if N at the new point is non-finite (the step is then not taken).
-    fn accept<Sy: SplitSystem + ?Sized>(&mut self, sys: &mut Sy, h: f64, t_new: f64) -> bool {
+    /// Builds the dense output and evaluates the next step's first stage at the new point.
+    /// Returns false if N there is non-finite.
+    fn accept(
+        &mut self,
+        sys: &mut Sy,
+        _t: f64,
+        h: f64,
+        t_new: f64,
+        y: &[f64],
+        y_new: &[f64],
+        stats: &mut Stats,
+    ) -> bool {
         let n = self.n;
-        // First stage of the next step, computed into z / err (scratch) before committing.
-        sys.nonlinear(t_new, &self.y_new, &mut self.z);
-        self.stats.rhs_evals += 1;
+        // First stage of the next step, computed into z (scratch) before committing.
+        sys.nonlinear(t_new, y_new, &mut self.z);
+        stats.rhs_evals += 1;
         if !all_finite(&self.z) {
             return false;
         }
         let (yp, cont) = self.cont.split_at_mut(n);
-        yp.copy_from_slice(&self.y);
+        yp.copy_from_slice(y);
         for i in 0..n {
             for (r, bs) in BSTAR.iter().enumerate() {
                 let mut s = 0.0;
@@ -359,105 +339,24 @@ impl Ark436 {
                 cont[r * n + i] = h * s;
             }
         }
-        std::mem::swap(&mut self.y, &mut self.y_new);
         self.kn[..n].copy_from_slice(&self.z);
-        matvec(&self.a, &self.y, &mut self.kl[..n]);
+        matvec(&self.a, y_new, &mut self.kl[..n]);
         true
     }
-}
 
-impl<Sy: SplitSystem + ?Sized> Stepper<Sy> for Ark436 {
-    fn reset(&mut self, sys: &mut Sy, t0: f64, y0: &[f64]) {
-        assert_eq!(y0.len(), self.n, "state length differs from the stepper's");
-        self.t = t0;
-        self.y.copy_from_slice(y0);
-        self.start(sys);
-    }
-
-    fn step(&mut self, sys: &mut Sy, t_stop: f64) -> Result<(), OdeError> {
-        if !self.st.initialized {
-            self.start(sys);
-        }
-        if self.st.bad_start {
-            return Err(OdeError::NonFinite { t: self.t });
-        }
-        if self.t >= t_stop {
-            return Ok(());
-        }
-        let mut streak = 0u32;
-        loop {
-            let at = plan_attempt(&mut self.st, &self.opts, self.t, t_stop, streak)?;
-            let h = at.h;
-            let err = self.attempt(sys, h);
-            if err.is_finite() && err <= 1.0 {
-                let t_new = if at.last { t_stop } else { self.t + h };
-                let saved = self.ctrl.clone();
-                let mut ratio = self.ctrl.accepted(err);
-                if self.accept(sys, h, t_new) {
-                    if self.st.last_rejected {
-                        ratio = ratio.min(1.0);
-                    }
-                    // Keep h (and its LU factors) for small increases.
-                    if (1.0..=1.2).contains(&ratio) {
-                        ratio = 1.0;
-                    }
-                    self.t_prev = self.t;
-                    self.t = t_new;
-                    self.h_acc = h;
-                    let proposal = h * ratio;
-                    self.st.h = if at.last && ratio >= 1.0 {
-                        proposal.max(self.st.h)
-                    } else {
-                        proposal
-                    };
-                    self.st.last_rejected = false;
-                    self.stats.steps += 1;
-                    return Ok(());
-                }
-                self.ctrl = saved;
-            }
-            self.stats.rejected += 1;
-            self.st.last_rejected = true;
-            if err.is_finite() && err > 1.0 {
-                streak = 0;
-                self.st.h = h * self.ctrl.rejected(err);
-            } else {
-                streak += 1;
-                if streak > MAX_NONFINITE_RETRIES {
-                    return Err(OdeError::NonFinite { t: self.t });
-                }
-                self.st.h = 0.1 * h;
-            }
-        }
-    }
-
-    fn t(&self) -> f64 {
-        self.t
-    }
-    fn t_prev(&self) -> f64 {
-        self.t_prev
-    }
-    fn y(&self) -> &[f64] {
-        &self.y
-    }
-    fn interpolate(&self, t: f64, out: &mut [f64]) {
+    fn interpolate(&self, th: f64, out: &mut [f64]) {
         let n = self.n;
-        let h = self.h_acc;
-        let th = if h > 0.0 { (t - self.t_prev) / h } else { 0.0 };
         let (yp, c) = self.cont.split_at(n);
         for i in 0..n {
             out[i] = yp[i] + th * (c[i] + th * (c[n + i] + th * c[2 * n + i]));
         }
-    }
-    fn stats(&self) -> Stats {
-        self.stats
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::super::test_problems::*;
-    use super::super::Dopri5;
+    use super::super::{Dopri5, Stepper, StepperOptions};
     use super::*;
 
     #[test]
@@ -523,9 +422,9 @@ mod tests {
     fn lu_solve_matches_matrix() {
         // Solving M x = b with the stored factors must reproduce b = M x for a non-symmetric
         // A needing pivoting (h*gamma*A dominates the identity).
-        let mut st = Ark436::new(3, StepperOptions::default());
+        let mut st = Ark436Scheme::new(3);
         st.a.copy_from_slice(&[0.0, 2.0, -1.0, 3.0, 0.5, 4.0, -2.0, 1.0, 0.0]);
-        assert!(st.factor(10.0));
+        assert!(st.factor(10.0, &mut Stats::default()));
         let x = [1.0, -2.0, 0.5];
         let mut b = [0.0; 3];
         for i in 0..3 {
@@ -535,7 +434,7 @@ mod tests {
             }
             b[i] = s;
         }
-        Ark436::solve(&st.lu, &st.piv, &mut b);
+        Ark436Scheme::solve(&st.lu, &st.piv, &mut b);
         for i in 0..3 {
             assert!((b[i] - x[i]).abs() < 1e-13, "{b:?}");
         }

@@ -1,6 +1,6 @@
 //! Hairer's DOP853 ([`Dop853`]): explicit Runge–Kutta of order 8 (Dormand & Prince, 12 stages,
-//! FSAL), with the combined embedded 5th/3rd-order error estimator, Hairer's step-size control,
-//! and the 7th-order dense output (3 extra stages per step). Coefficient VALUES are those of
+//! FSAL): the tableau, the combined embedded 5th/3rd-order error estimator and the 7th-order
+//! dense output (3 extra stages per step), under the shared [`Adaptive`] step-size control. Coefficient VALUES are those of
 //! Hairer's `dop853.f` as reproduced in SciPy's `scipy/integrate/_ivp/dop853_coefficients.py`;
 //! the code is written independently.
 
@@ -9,10 +9,8 @@
 // Index loops mirror the published formulas in these numeric kernels.
 #![allow(clippy::needless_range_loop)]
 
-use super::{
-    all_finite, initial_step, plan_attempt, Controller, OdeError, OdeSystem, Stats, StepState,
-    Stepper, StepperOptions, MAX_NONFINITE_RETRIES,
-};
+use super::adaptive::{all_finite, Adaptive, ControlParams, RkScheme, SchemeInfo};
+use super::{OdeSystem, Stats, Tolerances};
 
 /// Stages of the main method (stage 13, index 12, is f(t+h, y_new), reused as the next k1).
 const N_STAGES: usize = 12;
@@ -184,119 +182,66 @@ const D: [[f64; N_EXT]; 4] = [
      -0.14972683625798562581422125276e3],
 ];
 
-/// Hairer's DOP853. 12 RHS evaluations per accepted step (11 per rejected attempt) plus 3 for
-/// the 7th-order dense output (skipped when disabled with [`Dop853::set_dense_output`]), +2
-/// per `reset` with automatic first step. Controller: safety 0.9, step ratio in [1/3, 6], no
-/// Lund stabilisation (Hairer's defaults).
+/// Hairer's DOP853 under the shared [`Adaptive`] driver. 12 RHS evaluations per accepted
+/// step (11 per rejected attempt) plus 3 for the 7th-order dense output (skipped when disabled
+/// with [`Dop853::set_dense_output`]), +2 per `reset` with automatic first step. Controller:
+/// safety 0.9, step ratio in [1/3, 6], no Lund stabilisation (Hairer's defaults).
+pub type Dop853 = Adaptive<Dop853Scheme>;
+
+/// The DOP853 stages, error estimator and dense output (see [`Dop853`]).
 #[derive(Clone, Debug)]
-pub struct Dop853 {
+pub struct Dop853Scheme {
     n: usize,
-    opts: StepperOptions,
-    ctrl: Controller,
-    st: StepState,
     a: Box<[[f64; N_EXT]; N_EXT]>,
     dense: bool,
-    t: f64,
-    t_prev: f64,
-    h_acc: f64,
-    y: Vec<f64>,
-    y_new: Vec<f64>,
     y_stage: Vec<f64>,
     /// Stage derivatives, N_EXT blocks of length n; block 0 holds f(t, y) between steps.
     k: Vec<f64>,
     /// Dense output: y_prev followed by 7 coefficient vectors.
     cont: Vec<f64>,
-    stats: Stats,
 }
 
-impl Dop853 {
-    /// Allocates a stepper for systems of dimension `dim`, with dense output enabled. Call
-    /// [`Stepper::reset`] before stepping (a stepper never reset starts from t = 0, y = 0).
-    pub fn new(dim: usize, opts: StepperOptions) -> Self {
-        let mut a = Box::new([[0.0; N_EXT]; N_EXT]);
-        for &(i, j, v) in A_ENTRIES {
-            a[i][j] = v;
-        }
-        Dop853 {
-            n: dim,
-            opts,
-            ctrl: Controller::new(1.0 / 8.0, 0.0, 1.0 / 3.0, 6.0),
-            st: StepState::new(),
-            a,
-            dense: true,
-            t: 0.0,
-            t_prev: 0.0,
-            h_acc: 0.0,
-            y: vec![0.0; dim],
-            y_new: vec![0.0; dim],
-            y_stage: vec![0.0; dim],
-            k: vec![0.0; N_EXT * dim],
-            cont: vec![0.0; 8 * dim],
-            stats: Stats::default(),
-        }
-    }
-
+impl Adaptive<Dop853Scheme> {
     /// Enables (default) or disables the 7th-order dense output. When disabled, the 3 extra
     /// RHS evaluations per step are saved and `interpolate` uses the cubic Hermite polynomial
     /// through the step's end values and derivatives (3rd order).
     pub fn set_dense_output(&mut self, on: bool) {
-        self.dense = on;
+        self.scheme.dense = on;
     }
+}
 
-    /// The options in use.
-    pub fn options(&self) -> &StepperOptions {
-        &self.opts
+impl SchemeInfo for Dop853Scheme {
+    fn new(dim: usize) -> Self {
+        let mut a = Box::new([[0.0; N_EXT]; N_EXT]);
+        for &(i, j, v) in A_ENTRIES {
+            a[i][j] = v;
+        }
+        Dop853Scheme {
+            n: dim,
+            a,
+            dense: true,
+            y_stage: vec![0.0; dim],
+            k: vec![0.0; N_EXT * dim],
+            cont: vec![0.0; 8 * dim],
+        }
     }
-
-    /// Size of the last accepted step.
-    pub fn h_last(&self) -> f64 {
-        self.h_acc
+    fn control() -> ControlParams {
+        ControlParams {
+            expo: 1.0 / 8.0,
+            beta: 0.0,
+            fac_min: 1.0 / 3.0,
+            fac_max: 6.0,
+            hold_below: 1.0,
+            init_order: 8,
+        }
     }
+}
 
-    /// Proposed size of the next step.
-    pub fn h_next(&self) -> f64 {
-        self.st.h
-    }
-
-    fn start<S: OdeSystem + ?Sized>(&mut self, sys: &mut S) {
-        let n = self.n;
-        assert_eq!(sys.dim(), n, "system dimension differs from the stepper's");
-        let (k1, rest) = self.k.split_at_mut(n);
-        sys.rhs(self.t, &self.y, k1);
-        self.stats.rhs_evals += 1;
-        self.st.bad_start = !all_finite(&self.y) || !all_finite(k1);
-        self.st.h = match self.opts.h_init {
-            Some(h) => h.min(self.opts.h_max),
-            None if self.st.bad_start => 0.0,
-            None => {
-                self.stats.rhs_evals += 1;
-                initial_step(
-                    |t, y, f| sys.rhs(t, y, f),
-                    self.t,
-                    &self.y,
-                    k1,
-                    8,
-                    &self.opts.tol,
-                    self.opts.h_max,
-                    &mut self.y_stage,
-                    &mut rest[..n],
-                )
-            }
-        };
-        self.ctrl.reset();
-        self.st.attempts = 0;
-        self.st.last_rejected = false;
-        self.st.initialized = true;
-        self.t_prev = self.t;
-        self.h_acc = 0.0;
-        self.cont[..n].copy_from_slice(&self.y);
-        self.cont[n..].fill(0.0);
-    }
-
+impl Dop853Scheme {
     /// ys = y + h * sum_j a[s][j] k_j over j < s.
-    fn stage_state(&mut self, s: usize, h: f64) {
+    fn stage_state(&mut self, s: usize, h: f64, y: &[f64]) {
         let n = self.n;
-        self.y_stage.copy_from_slice(&self.y);
+        self.y_stage.copy_from_slice(y);
         for j in 0..s {
             let a = self.a[s][j];
             if a != 0.0 {
@@ -309,26 +254,12 @@ impl Dop853 {
         }
     }
 
-    /// Stages 1..11, y_new and the error norm for step size h.
-    fn attempt<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, h: f64) -> f64 {
+    /// Hairer's combined 5th/3rd-order error norm of the step from `y` to `y_new`.
+    fn error(&self, h: f64, y: &[f64], y_new: &[f64], tol: &Tolerances) -> f64 {
         let n = self.n;
-        for s in 1..N_STAGES {
-            self.stage_state(s, h);
-            sys.rhs(
-                self.t + C[s] * h,
-                &self.y_stage,
-                &mut self.k[s * n..(s + 1) * n],
-            );
-        }
-        self.stats.rhs_evals += (N_STAGES - 1) as u64;
-        // y_new = y + h sum b_j k_j (row 12 of A).
-        self.stage_state(N_STAGES, h);
-        std::mem::swap(&mut self.y_new, &mut self.y_stage);
-        // Combined error estimate (Hairer): err5 and err3 norms.
-        let tol = self.opts.tol;
         let (mut e5, mut e3) = (0.0, 0.0);
         for i in 0..n {
-            let sk = tol.atol + tol.rtol * self.y[i].abs().max(self.y_new[i].abs());
+            let sk = tol.atol + tol.rtol * y[i].abs().max(y_new[i].abs());
             let (mut s5, mut bsum) = (0.0, 0.0);
             for j in 0..N_STAGES {
                 let kv = self.k[j * n + i];
@@ -346,45 +277,18 @@ impl Dop853 {
         if deno <= 0.0 {
             deno = 1.0;
         }
-        let err = h.abs() * e5 / (deno * n.max(1) as f64).sqrt();
-        if all_finite(&self.y_new) {
-            err
-        } else {
-            f64::NAN
-        }
+        h.abs() * e5 / (deno * n.max(1) as f64).sqrt()
     }
 
-    /// Evaluates f at the new point (FSAL) and builds the dense output. Returns false if the
-    /// new derivative is non-finite.
-    fn accept<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, h: f64) -> bool {
+    /// The dense-output polynomial from the stages of the step from `y` to `y_new`.
+    fn build_dense(&mut self, h: f64, y: &[f64], y_new: &[f64]) {
         let n = self.n;
-        let t_new = self.t + h;
-        sys.rhs(
-            t_new,
-            &self.y_new,
-            &mut self.k[N_STAGES * n..(N_STAGES + 1) * n],
-        );
-        self.stats.rhs_evals += 1;
-        if !all_finite(&self.k[N_STAGES * n..(N_STAGES + 1) * n]) {
-            return false;
-        }
-        if self.dense {
-            for s in N_STAGES + 1..N_EXT {
-                self.stage_state(s, h);
-                sys.rhs(
-                    self.t + C[s] * h,
-                    &self.y_stage,
-                    &mut self.k[s * n..(s + 1) * n],
-                );
-            }
-            self.stats.rhs_evals += 3;
-        }
         let (yp, cont) = self.cont.split_at_mut(n);
-        yp.copy_from_slice(&self.y);
+        yp.copy_from_slice(y);
         for i in 0..n {
             let f_old = self.k[i];
             let f_new = self.k[N_STAGES * n + i];
-            let dy = self.y_new[i] - self.y[i];
+            let dy = y_new[i] - y[i];
             cont[i] = dy;
             cont[n + i] = h * f_old - dy;
             cont[2 * n + i] = 2.0 * dy - h * (f_new + f_old);
@@ -400,86 +304,88 @@ impl Dop853 {
                 cont[(3 + r) * n + i] = h * s;
             }
         }
-        self.k.copy_within(N_STAGES * n..(N_STAGES + 1) * n, 0);
-        std::mem::swap(&mut self.y, &mut self.y_new);
-        true
     }
 }
 
-impl<S: OdeSystem + ?Sized> Stepper<S> for Dop853 {
-    fn reset(&mut self, sys: &mut S, t0: f64, y0: &[f64]) {
-        assert_eq!(y0.len(), self.n, "state length differs from the stepper's");
-        self.t = t0;
-        self.y.copy_from_slice(y0);
-        self.start(sys);
-    }
-
-    fn step(&mut self, sys: &mut S, t_stop: f64) -> Result<(), OdeError> {
-        if !self.st.initialized {
-            self.start(sys);
-        }
-        if self.st.bad_start {
-            return Err(OdeError::NonFinite { t: self.t });
-        }
-        if self.t >= t_stop {
-            return Ok(());
-        }
-        let mut streak = 0u32;
-        loop {
-            let at = plan_attempt(&mut self.st, &self.opts, self.t, t_stop, streak)?;
-            let h = at.h;
-            let err = self.attempt(sys, h);
-            if err.is_finite() && err <= 1.0 {
-                // Controller state is only committed if the FSAL derivative is finite.
-                let saved = self.ctrl.clone();
-                let mut ratio = self.ctrl.accepted(err);
-                if self.accept(sys, h) {
-                    if self.st.last_rejected {
-                        ratio = ratio.min(1.0);
-                    }
-                    self.t_prev = self.t;
-                    self.t = if at.last { t_stop } else { self.t + h };
-                    self.h_acc = h;
-                    let proposal = h * ratio;
-                    self.st.h = if at.last && ratio >= 1.0 {
-                        proposal.max(self.st.h)
-                    } else {
-                        proposal
-                    };
-                    self.st.last_rejected = false;
-                    self.stats.steps += 1;
-                    return Ok(());
-                }
-                self.ctrl = saved;
-            }
-            self.stats.rejected += 1;
-            self.st.last_rejected = true;
-            if err.is_finite() && err > 1.0 {
-                streak = 0;
-                self.st.h = h * self.ctrl.rejected(err);
-            } else {
-                streak += 1;
-                if streak > MAX_NONFINITE_RETRIES {
-                    return Err(OdeError::NonFinite { t: self.t });
-                }
-                self.st.h = 0.1 * h;
-            }
-        }
-    }
-
-    fn t(&self) -> f64 {
-        self.t
-    }
-    fn t_prev(&self) -> f64 {
-        self.t_prev
-    }
-    fn y(&self) -> &[f64] {
-        &self.y
-    }
-    fn interpolate(&self, t: f64, out: &mut [f64]) {
+impl<S: OdeSystem + ?Sized> RkScheme<S> for Dop853Scheme {
+    fn start(&mut self, sys: &mut S, t: f64, y: &[f64], stats: &mut Stats) -> bool {
         let n = self.n;
-        let h = self.h_acc;
-        let x = if h > 0.0 { (t - self.t_prev) / h } else { 0.0 };
+        sys.rhs(t, y, &mut self.k[..n]);
+        stats.rhs_evals += 1;
+        self.cont[..n].copy_from_slice(y);
+        self.cont[n..].fill(0.0);
+        all_finite(&self.k[..n])
+    }
+
+    fn start_derivative(&self, f0: &mut [f64]) {
+        f0.copy_from_slice(&self.k[..self.n]);
+    }
+
+    fn eval_full(&mut self, sys: &mut S, t: f64, y: &[f64], f: &mut [f64]) {
+        sys.rhs(t, y, f);
+    }
+
+    /// Stages 1..11, y_new and the error norm.
+    fn attempt(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        y_new: &mut [f64],
+        tol: &Tolerances,
+        stats: &mut Stats,
+    ) -> f64 {
+        let n = self.n;
+        for s in 1..N_STAGES {
+            self.stage_state(s, h, y);
+            sys.rhs(t + C[s] * h, &self.y_stage, &mut self.k[s * n..(s + 1) * n]);
+        }
+        stats.rhs_evals += (N_STAGES - 1) as u64;
+        // y_new = y + h sum b_j k_j (row 12 of A).
+        self.stage_state(N_STAGES, h, y);
+        y_new.copy_from_slice(&self.y_stage);
+        let err = self.error(h, y, y_new, tol);
+        if all_finite(y_new) {
+            err
+        } else {
+            f64::NAN
+        }
+    }
+
+    /// Evaluates f at the new point (FSAL) and the three dense-output stages, and builds the
+    /// dense output. Returns false if the new derivative is non-finite.
+    fn accept(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        h: f64,
+        _t_new: f64,
+        y: &[f64],
+        y_new: &[f64],
+        stats: &mut Stats,
+    ) -> bool {
+        let n = self.n;
+        let fsal = N_STAGES * n..(N_STAGES + 1) * n;
+        sys.rhs(t + h, y_new, &mut self.k[fsal.clone()]);
+        stats.rhs_evals += 1;
+        if !all_finite(&self.k[fsal.clone()]) {
+            return false;
+        }
+        if self.dense {
+            for s in N_STAGES + 1..N_EXT {
+                self.stage_state(s, h, y);
+                sys.rhs(t + C[s] * h, &self.y_stage, &mut self.k[s * n..(s + 1) * n]);
+            }
+            stats.rhs_evals += 3;
+        }
+        self.build_dense(h, y, y_new);
+        self.k.copy_within(fsal, 0);
+        true
+    }
+
+    fn interpolate(&self, x: f64, out: &mut [f64]) {
+        let n = self.n;
         let x1 = 1.0 - x;
         let (yp, f) = self.cont.split_at(n);
         for i in 0..n {
@@ -489,21 +395,19 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Dop853 {
                     + x1 * (c(1) + x * (c(2) + x1 * (c(3) + x * (c(4) + x1 * (c(5) + x * c(6)))))));
         }
     }
-    fn stats(&self) -> Stats {
-        self.stats
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::super::test_problems::*;
+    use super::super::{Stepper, StepperOptions};
     use super::*;
 
     #[test]
     fn coefficients_consistent() {
         // Row sums of A equal the nodes C (all 16 rows, the extended ones included), the
         // 8th-order weights sum to 1, both error-weight vectors sum to 0: catches typos.
-        let st = Dop853::new(1, StepperOptions::default());
+        let st = Dop853Scheme::new(1);
         for i in 1..N_EXT {
             let s: f64 = st.a[i].iter().sum();
             assert!((s - C[i]).abs() < 1e-13, "row {i}: {s} vs {}", C[i]);

@@ -1,15 +1,14 @@
-//! Dormand–Prince 5(4) explicit Runge–Kutta stepper ([`Dopri5`]) with FSAL, Hairer's
-//! PI-stabilised step-size control and Shampine's 4th-order dense output, as in Hairer's DOPRI5
+//! Dormand–Prince 5(4) explicit Runge–Kutta method ([`Dopri5`]): the tableau, the FSAL stages,
+//! the embedded error estimate and Shampine's 4th-order dense output, driven by the shared
+//! [`Adaptive`] step control (Hairer's PI-stabilised controller), as in Hairer's DOPRI5
 //! (Hairer, Nørsett & Wanner, *Solving ODEs I*, 2nd ed., §II.4–II.6). Coefficient values are
 //! those published there (also in SUNDIALS `DORMAND_PRINCE_7_4_5`).
 
 // Index loops mirror the published formulas in these numeric kernels.
 #![allow(clippy::needless_range_loop)]
 
-use super::{
-    all_finite, error_norm, initial_step, plan_attempt, Controller, OdeError, OdeSystem, Stats,
-    StepState, Stepper, StepperOptions, MAX_NONFINITE_RETRIES,
-};
+use super::adaptive::{all_finite, error_norm, Adaptive, ControlParams, RkScheme, SchemeInfo};
+use super::{OdeSystem, Stats, Tolerances};
 
 const C2: f64 = 1.0 / 5.0;
 const C3: f64 = 3.0 / 10.0;
@@ -50,106 +49,75 @@ const D5: f64 = 701980252875.0 / 199316789632.0;
 const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
 
-/// Dormand–Prince 5(4) with FSAL and 4th-order dense output. 6 RHS evaluations per attempted
-/// step (+2 per `reset` with automatic first step). Controller: safety 0.9, step ratio in
-/// [0.2, 10], Lund stabilisation beta = 0.04 (Hairer's defaults).
+/// Dormand–Prince 5(4) with FSAL and 4th-order dense output under the shared
+/// [`Adaptive`] driver. 6 RHS evaluations per attempted step (+2 per `reset` with automatic
+/// first step). Controller: safety 0.9, step ratio in [0.2, 10], Lund stabilisation
+/// beta = 0.04 (Hairer's defaults).
+pub type Dopri5 = Adaptive<Dopri5Scheme>;
+
+/// The Dormand–Prince 5(4) stages, error estimate and dense output (see [`Dopri5`]).
 #[derive(Clone, Debug)]
-pub struct Dopri5 {
+pub struct Dopri5Scheme {
     n: usize,
-    opts: StepperOptions,
-    ctrl: Controller,
-    st: StepState,
-    t: f64,
-    t_prev: f64,
-    h_acc: f64,
-    y: Vec<f64>,
-    y_new: Vec<f64>,
     y_stage: Vec<f64>,
     /// Stage derivatives k1..k7, each of length n (k[0] holds f(t, y) between steps).
     k: Vec<f64>,
     /// Dense-output coefficients r1..r5.
     rcont: Vec<f64>,
-    stats: Stats,
 }
 
-impl Dopri5 {
-    /// Allocates a stepper for systems of dimension `dim`. Call [`Stepper::reset`] before
-    /// stepping (a stepper that was never reset starts from t = 0, y = 0).
-    pub fn new(dim: usize, opts: StepperOptions) -> Self {
-        Dopri5 {
+impl SchemeInfo for Dopri5Scheme {
+    fn new(dim: usize) -> Self {
+        Dopri5Scheme {
             n: dim,
-            opts,
-            ctrl: Controller::new(0.2, 0.04, 0.2, 10.0),
-            st: StepState::new(),
-            t: 0.0,
-            t_prev: 0.0,
-            h_acc: 0.0,
-            y: vec![0.0; dim],
-            y_new: vec![0.0; dim],
             y_stage: vec![0.0; dim],
             k: vec![0.0; 7 * dim],
             rcont: vec![0.0; 5 * dim],
-            stats: Stats::default(),
         }
     }
-
-    /// The options in use.
-    pub fn options(&self) -> &StepperOptions {
-        &self.opts
+    fn control() -> ControlParams {
+        ControlParams {
+            expo: 0.2,
+            beta: 0.04,
+            fac_min: 0.2,
+            fac_max: 10.0,
+            hold_below: 1.0,
+            init_order: 5,
+        }
     }
+}
 
-    /// Size of the last accepted step.
-    pub fn h_last(&self) -> f64 {
-        self.h_acc
-    }
-
-    /// Proposed size of the next step.
-    pub fn h_next(&self) -> f64 {
-        self.st.h
-    }
-
-    fn start<S: OdeSystem + ?Sized>(&mut self, sys: &mut S) {
+impl<S: OdeSystem + ?Sized> RkScheme<S> for Dopri5Scheme {
+    fn start(&mut self, sys: &mut S, t: f64, y: &[f64], stats: &mut Stats) -> bool {
         let n = self.n;
-        assert_eq!(sys.dim(), n, "system dimension differs from the stepper's");
-        let (k1, rest) = self.k.split_at_mut(n);
-        sys.rhs(self.t, &self.y, k1);
-        self.stats.rhs_evals += 1;
-        self.st.bad_start = !all_finite(&self.y) || !all_finite(k1);
-        self.st.h = match self.opts.h_init {
-            Some(h) => h.min(self.opts.h_max),
-            None if self.st.bad_start => 0.0,
-            None => {
-                self.stats.rhs_evals += 1;
-                let (f1, _) = rest.split_at_mut(n);
-                initial_step(
-                    |t, y, f| sys.rhs(t, y, f),
-                    self.t,
-                    &self.y,
-                    k1,
-                    5,
-                    &self.opts.tol,
-                    self.opts.h_max,
-                    &mut self.y_stage,
-                    f1,
-                )
-            }
-        };
-        self.ctrl.reset();
-        self.st.attempts = 0;
-        self.st.last_rejected = false;
-        self.st.initialized = true;
-        self.t_prev = self.t;
-        self.h_acc = 0.0;
+        sys.rhs(t, y, &mut self.k[..n]);
+        stats.rhs_evals += 1;
         // Dense output degenerates to the constant y until the first step.
-        self.rcont[..n].copy_from_slice(&self.y);
+        self.rcont[..n].copy_from_slice(y);
         self.rcont[n..].fill(0.0);
+        all_finite(&self.k[..n])
     }
 
-    /// Computes stages 2..7 for step size h; returns the error norm.
-    fn attempt<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, h: f64) -> f64 {
+    fn start_derivative(&self, f0: &mut [f64]) {
+        f0.copy_from_slice(&self.k[..self.n]);
+    }
+
+    fn eval_full(&mut self, sys: &mut S, t: f64, y: &[f64], f: &mut [f64]) {
+        sys.rhs(t, y, f);
+    }
+
+    /// Stages 2..7 (the 7th is FSAL, f at the new point) and the error norm.
+    fn attempt(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        yn: &mut [f64],
+        tol: &Tolerances,
+        stats: &mut Stats,
+    ) -> f64 {
         let n = self.n;
-        let t = self.t;
-        let y = &self.y;
         let ys = &mut self.y_stage;
         let (k1, r) = self.k.split_at_mut(n);
         let (k2, r) = r.split_at_mut(n);
@@ -178,19 +146,18 @@ impl Dopri5 {
                 y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
         }
         sys.rhs(t + h, ys, k6);
-        let yn = &mut self.y_new;
         for i in 0..n {
             yn[i] =
                 y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
         }
         sys.rhs(t + h, yn, k7);
-        self.stats.rhs_evals += 6;
+        stats.rhs_evals += 6;
         // Error estimate into y_stage.
         for i in 0..n {
             ys[i] =
                 h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
         }
-        let err = error_norm(ys, y, yn, &self.opts.tol);
+        let err = error_norm(ys, y, yn, tol);
         if all_finite(yn) && all_finite(k7) {
             err
         } else {
@@ -198,7 +165,18 @@ impl Dopri5 {
         }
     }
 
-    fn accept(&mut self, h: f64) {
+    /// Shampine's dense output; the FSAL stage becomes the next k1. Never fails (the FSAL
+    /// stage was checked in `attempt`).
+    fn accept(
+        &mut self,
+        _sys: &mut S,
+        _t: f64,
+        h: f64,
+        _t_new: f64,
+        y: &[f64],
+        y_new: &[f64],
+        _stats: &mut Stats,
+    ) -> bool {
         let n = self.n;
         let (k1, r) = self.k.split_at_mut(n);
         let (_k2, r) = r.split_at_mut(n);
@@ -211,9 +189,9 @@ impl Dopri5 {
         let (r3, r) = r.split_at_mut(n);
         let (r4, r5) = r.split_at_mut(n);
         for i in 0..n {
-            let ydiff = self.y_new[i] - self.y[i];
+            let ydiff = y_new[i] - y[i];
             let bspl = h * k1[i] - ydiff;
-            r1[i] = self.y[i];
+            r1[i] = y[i];
             r2[i] = ydiff;
             r3[i] = bspl;
             r4[i] = ydiff - h * k7[i] - bspl;
@@ -221,82 +199,11 @@ impl Dopri5 {
                 h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
         }
         k1.copy_from_slice(k7);
-        std::mem::swap(&mut self.y, &mut self.y_new);
-    }
-}
-
-impl<S: OdeSystem + ?Sized> Stepper<S> for Dopri5 {
-    fn reset(&mut self, sys: &mut S, t0: f64, y0: &[f64]) {
-        assert_eq!(y0.len(), self.n, "state length differs from the stepper's");
-        self.t = t0;
-        self.y.copy_from_slice(y0);
-        self.start(sys);
+        true
     }
 
-    fn step(&mut self, sys: &mut S, t_stop: f64) -> Result<(), OdeError> {
-        if !self.st.initialized {
-            self.start(sys);
-        }
-        if self.st.bad_start {
-            return Err(OdeError::NonFinite { t: self.t });
-        }
-        if self.t >= t_stop {
-            return Ok(());
-        }
-        let mut streak = 0u32;
-        loop {
-            let at = plan_attempt(&mut self.st, &self.opts, self.t, t_stop, streak)?;
-            let h = at.h;
-            let err = self.attempt(sys, h);
-            if !err.is_finite() {
-                streak += 1;
-                self.stats.rejected += 1;
-                if streak > MAX_NONFINITE_RETRIES {
-                    return Err(OdeError::NonFinite { t: self.t });
-                }
-                self.st.h = 0.1 * h;
-                self.st.last_rejected = true;
-                continue;
-            }
-            if err <= 1.0 {
-                let mut ratio = self.ctrl.accepted(err);
-                if self.st.last_rejected {
-                    ratio = ratio.min(1.0);
-                }
-                self.accept(h);
-                self.t_prev = self.t;
-                self.t = if at.last { t_stop } else { self.t + h };
-                self.h_acc = h;
-                let proposal = h * ratio;
-                self.st.h = if at.last && ratio >= 1.0 {
-                    proposal.max(self.st.h)
-                } else {
-                    proposal
-                };
-                self.st.last_rejected = false;
-                self.stats.steps += 1;
-                return Ok(());
-            }
-            streak = 0;
-            self.stats.rejected += 1;
-            self.st.h = h * self.ctrl.rejected(err);
-            self.st.last_rejected = true;
-        }
-    }
-
-    fn t(&self) -> f64 {
-        self.t
-    }
-    fn t_prev(&self) -> f64 {
-        self.t_prev
-    }
-    fn y(&self) -> &[f64] {
-        &self.y
-    }
-    fn interpolate(&self, t: f64, out: &mut [f64]) {
+    fn interpolate(&self, s: f64, out: &mut [f64]) {
         let n = self.n;
-        let h = self.h_acc;
-        let s = if h > 0.0 { (t - self.t_prev) / h } else { 0.0 };
         let s1 = 1.0 - s;
         let r = &self.rcont;
         for i in 0..n {
@@ -304,14 +211,12 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Dopri5 {
                 + s * (r[n + i] + s1 * (r[2 * n + i] + s * (r[3 * n + i] + s1 * r[4 * n + i])));
         }
     }
-    fn stats(&self) -> Stats {
-        self.stats
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::super::test_problems::*;
+    use super::super::{Stepper, StepperOptions};
     use super::*;
 
     #[test]

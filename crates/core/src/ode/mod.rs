@@ -1,7 +1,9 @@
 //! ODE integrators for `tether`: the system traits ([`OdeSystem`], [`SplitSystem`]), the
-//! one-step [`Stepper`] interface with dense output, three adaptive methods ([`Dopri5`],
-//! [`Dop853`], the IMEX [`Ark436`]), and an event-locating driver ([`solve_until`] with the
-//! preallocated [`EventLocator`]).
+//! one-step [`Stepper`] interface with dense output, the one adaptive step driver
+//! ([`Adaptive`], in `adaptive.rs`) and the methods it drives ([`Dopri5`], [`Dop853`], the IMEX
+//! [`Ark436`]; each method file holds only its tableau, stages, error estimate and dense
+//! output), and an event-locating driver ([`solve_until`] with the preallocated
+//! [`EventLocator`]).
 //!
 //! # Conventions
 //! * Integration runs forward in time only (`t_stop > t`).
@@ -13,19 +15,22 @@
 //!   never allocate.
 //! * Numerical failure is reported as an [`OdeError`], never as a panic. Panics are reserved for
 //!   programming errors (a state slice whose length differs from the stepper's dimension).
-//! * A step that produces a non-finite error estimate (NaN/inf in a stage) is rejected and
+//! * A step that produces a non-finite stage, solution or error estimate is rejected and
 //!   retried with a ten times smaller step; after 10 such retries in a row, or when the step
-//!   size underflows right after such a rejection, [`OdeError::NonFinite`] is returned.
+//!   size underflows right after such a rejection, [`OdeError::NonFinite`] is returned (one
+//!   policy for every method, in [`Adaptive`]).
 
 // Index loops mirror the published formulas in these numeric kernels.
 #![allow(clippy::needless_range_loop)]
 
+pub mod adaptive;
 pub mod ark;
 pub mod dop853;
 pub mod dopri5;
 pub mod root;
 pub mod test_problems;
 
+pub use adaptive::Adaptive;
 pub use ark::Ark436;
 pub use dop853::Dop853;
 pub use dopri5::Dopri5;
@@ -245,191 +250,6 @@ impl<S: SplitSystem + ?Sized> Stepper<S> for AnyStepper {
     fn stats(&self) -> Stats {
         any_dispatch!(self, s => <_ as Stepper<S>>::stats(s))
     }
-}
-
-// ---------------------------------------------------------------------------------------------
-// Shared numerics (private to the module tree).
-// ---------------------------------------------------------------------------------------------
-
-/// Consecutive non-finite rejections after which a step fails with `NonFinite`.
-const MAX_NONFINITE_RETRIES: u32 = 10;
-
-/// Hairer's RMS error norm of `err` against the scale `atol + rtol*max(|y0|, |y1|)`.
-fn error_norm(err: &[f64], y0: &[f64], y1: &[f64], tol: &Tolerances) -> f64 {
-    let mut s = 0.0;
-    for i in 0..err.len() {
-        let sk = tol.atol + tol.rtol * y0[i].abs().max(y1[i].abs());
-        let r = err[i] / sk;
-        s += r * r;
-    }
-    (s / err.len().max(1) as f64).sqrt()
-}
-
-fn all_finite(v: &[f64]) -> bool {
-    v.iter().all(|x| x.is_finite())
-}
-
-/// Hairer's starting step size (HNI / `hinit` of DOPRI5/DOP853), with RMS norms.
-/// `iord` is Hairer's IORD, the order used in the error-per-step model `err ~ h^iord` (5 for
-/// DOPRI5, 8 for DOP853, 4 for ARK4(3)). Uses one evaluation of `f`. `y1`, `f1` are scratch.
-#[allow(clippy::too_many_arguments)]
-fn initial_step<F: FnMut(f64, &[f64], &mut [f64])>(
-    mut f: F,
-    t0: f64,
-    y0: &[f64],
-    f0: &[f64],
-    iord: i32,
-    tol: &Tolerances,
-    h_max: f64,
-    y1: &mut [f64],
-    f1: &mut [f64],
-) -> f64 {
-    let n = y0.len().max(1) as f64;
-    let (mut dnf, mut dny) = (0.0, 0.0);
-    for i in 0..y0.len() {
-        let sk = tol.atol + tol.rtol * y0[i].abs();
-        dnf += (f0[i] / sk).powi(2);
-        dny += (y0[i] / sk).powi(2);
-    }
-    dnf = (dnf / n).sqrt();
-    dny = (dny / n).sqrt();
-    let mut h = if dnf <= 1e-5 || dny <= 1e-5 {
-        1e-6
-    } else {
-        0.01 * dny / dnf
-    };
-    h = h.min(h_max);
-    for i in 0..y0.len() {
-        y1[i] = y0[i] + h * f0[i];
-    }
-    f(t0 + h, y1, f1);
-    let mut der2 = 0.0;
-    for i in 0..y0.len() {
-        let sk = tol.atol + tol.rtol * y0[i].abs();
-        der2 += ((f1[i] - f0[i]) / sk).powi(2);
-    }
-    der2 = (der2 / n).sqrt() / h;
-    let der12 = der2.max(dnf);
-    let h1 = if der12 <= 1e-15 {
-        (h * 1e-3).max(1e-6)
-    } else {
-        (0.01 / der12).powf(1.0 / iord as f64)
-    };
-    let h = (100.0 * h).min(h1).min(h_max);
-    if h.is_finite() && h > 0.0 {
-        h
-    } else {
-        1e-6_f64.min(h_max)
-    }
-}
-
-/// Step-size controller of Hairer's DOPRI5/DOP853 (optionally PI/Lund-stabilised).
-#[derive(Clone, Debug)]
-struct Controller {
-    safety: f64,
-    fac_min: f64,
-    fac_max: f64,
-    /// 1 / (order of the error estimate + 1).
-    expo: f64,
-    /// Lund stabilisation exponent (0 = plain I controller).
-    beta: f64,
-    err_old: f64,
-}
-
-impl Controller {
-    fn new(expo: f64, beta: f64, fac_min: f64, fac_max: f64) -> Self {
-        Controller {
-            safety: 0.9,
-            fac_min,
-            fac_max,
-            expo,
-            beta,
-            err_old: 1e-4,
-        }
-    }
-    fn reset(&mut self) {
-        self.err_old = 1e-4;
-    }
-    /// Ratio h_new / h after an accepted step with error norm `err <= 1`.
-    fn accepted(&mut self, err: f64) -> f64 {
-        let fac11 = err.powf(self.expo - 0.75 * self.beta);
-        let fac = fac11 / self.err_old.powf(self.beta) / self.safety;
-        self.err_old = err.max(1e-4);
-        let r = 1.0 / fac;
-        if r.is_nan() {
-            1.0
-        } else {
-            r.clamp(self.fac_min, self.fac_max)
-        }
-    }
-    /// Ratio h_new / h after a rejected step with error norm `err > 1`.
-    fn rejected(&self, err: f64) -> f64 {
-        let fac11 = err.powf(self.expo - 0.75 * self.beta);
-        (self.safety / fac11).clamp(self.fac_min, 1.0)
-    }
-}
-
-/// Step-size bookkeeping shared by the steppers' retry loops.
-#[derive(Clone, Debug)]
-struct StepState {
-    /// Proposed size of the next step.
-    h: f64,
-    /// Attempts since the last reset.
-    attempts: u64,
-    /// The last attempt was rejected.
-    last_rejected: bool,
-    /// The initial state or derivative was non-finite.
-    bad_start: bool,
-    /// `reset` has been called.
-    initialized: bool,
-}
-
-impl StepState {
-    fn new() -> Self {
-        StepState {
-            h: 0.0,
-            attempts: 0,
-            last_rejected: false,
-            bad_start: false,
-            initialized: false,
-        }
-    }
-}
-
-/// Outcome of choosing the size of the next attempt.
-struct Attempt {
-    h: f64,
-    /// Clipped to end exactly at `t_stop`.
-    last: bool,
-}
-
-/// Chooses the next attempt's step size, or fails (too many steps / too small).
-fn plan_attempt(
-    st: &mut StepState,
-    opts: &StepperOptions,
-    t: f64,
-    t_stop: f64,
-    nonfinite_streak: u32,
-) -> Result<Attempt, OdeError> {
-    if st.attempts >= opts.max_steps {
-        return Err(OdeError::TooManySteps {
-            t,
-            max_steps: opts.max_steps,
-        });
-    }
-    let mut h = st.h.min(opts.h_max);
-    let last = t + 1.01 * h >= t_stop;
-    if last {
-        h = t_stop - t;
-    } else if h < opts.h_min || h <= 16.0 * f64::EPSILON * t.abs() || h.is_nan() {
-        return Err(if nonfinite_streak > 0 {
-            OdeError::NonFinite { t }
-        } else {
-            OdeError::StepSizeTooSmall { t, h }
-        });
-    }
-    st.attempts += 1;
-    Ok(Attempt { h, last })
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1,0 +1,484 @@
+//! The one adaptive step driver shared by every one-step method: [`Adaptive<M>`] owns the
+//! state, the step-size controller, the retry loop, the non-finite policy and the accessors;
+//! a method ([`RkScheme`]) supplies only its stages, error estimate and dense output.
+//!
+//! # Policy (the same for every method)
+//! * A step is accepted when the error norm is `<= 1` AND the scheme's `accept` (which may
+//!   evaluate the first stage of the next step) succeeds; only then is the controller updated.
+//! * A non-finite stage, solution or error estimate rejects the step and retries with a ten
+//!   times smaller step. After [`MAX_NONFINITE_RETRIES`] such rejections in a row, or when the
+//!   step size falls below `h_min` right after one, the step fails with
+//!   [`OdeError::NonFinite`]; a finite rejection resets the count.
+//! * A finite rejection shrinks h by the controller; after a rejection the next accepted step
+//!   may not grow h.
+//! * The step that reaches `t_stop` is clipped to end exactly there; if it was clipped from a
+//!   larger proposal, that proposal is kept for the next step.
+
+// Index loops mirror the published formulas in these numeric kernels.
+#![allow(clippy::needless_range_loop)]
+
+use super::{OdeError, OdeSystem, Stats, Stepper, StepperOptions, Tolerances};
+
+/// Consecutive non-finite rejections after which a step fails with `NonFinite`.
+pub const MAX_NONFINITE_RETRIES: u32 = 10;
+
+/// Parameters of the step-size controller (Hairer's DOPRI5/DOP853 controller with optional
+/// Lund stabilisation), fixed per method.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlParams {
+    /// 1 / (order of the error estimate + 1).
+    pub expo: f64,
+    /// Lund stabilisation exponent (0 = plain I controller).
+    pub beta: f64,
+    /// Smallest step-size ratio per step.
+    pub fac_min: f64,
+    /// Largest step-size ratio per step.
+    pub fac_max: f64,
+    /// Step-size increases by a ratio in `[1, hold_below]` are suppressed (h kept), so that a
+    /// method with per-step-size factorisations or matrix functions can reuse them (Hairer's
+    /// RADAU5 does the same). 1 = never suppress.
+    pub hold_below: f64,
+    /// Hairer's IORD: the order in the error-per-step model `err ~ h^iord` used by the
+    /// automatic first-step estimate.
+    pub init_order: i32,
+}
+
+/// The method-specific part of a one-step method: stages, error estimate, dense output.
+/// [`Adaptive`] calls these in the order `start` (after each reset), then per attempt
+/// `attempt` and, if the error is acceptable, `accept`.
+pub trait RkScheme<S: OdeSystem + ?Sized> {
+    /// Evaluates whatever the first step needs at (t, y) (at least f(t, y)) and makes the
+    /// dense output the constant `y`. Counts its evaluations in `stats`. Returns false if any
+    /// of it is non-finite.
+    fn start(&mut self, sys: &mut S, t: f64, y: &[f64], stats: &mut Stats) -> bool;
+    /// Writes f(t₀, y₀) as computed by the last `start` into `f0`.
+    fn start_derivative(&self, f0: &mut [f64]);
+    /// Evaluates the full right-hand side f(t, y) into `f` (for the first-step estimate; the
+    /// driver counts it).
+    fn eval_full(&mut self, sys: &mut S, t: f64, y: &[f64], f: &mut [f64]);
+    /// Computes the step from (t, y) with size h into `y_new` and returns its error norm, or
+    /// NaN if a stage, `y_new` or the error estimate is not finite.
+    #[allow(clippy::too_many_arguments)]
+    fn attempt(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        y_new: &mut [f64],
+        tol: &Tolerances,
+        stats: &mut Stats,
+    ) -> f64;
+    /// Completes an acceptable step ending at `t_new` (= t + h, or exactly `t_stop`): builds
+    /// the dense output over [t, t_new] and prepares the next step's first stage. Returns false
+    /// (the step is then rejected as non-finite) if a value it evaluates is not finite.
+    #[allow(clippy::too_many_arguments)]
+    fn accept(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        h: f64,
+        t_new: f64,
+        y: &[f64],
+        y_new: &[f64],
+        stats: &mut Stats,
+    ) -> bool;
+    /// Dense output at `theta` = (t − t_prev)/h of the last accepted step (extrapolates outside
+    /// [0, 1]; after `start`, the constant starting state).
+    fn interpolate(&self, theta: f64, out: &mut [f64]);
+}
+
+/// Constructors and fixed properties of a scheme (independent of the system type).
+pub trait SchemeInfo {
+    /// Allocates every buffer of the scheme for dimension `dim`.
+    fn new(dim: usize) -> Self;
+    /// The controller parameters.
+    fn control() -> ControlParams;
+}
+
+/// A one-step method `M` under the shared adaptive step-size control. All buffers are allocated
+/// in [`Adaptive::new`]; `reset`, `step` and `interpolate` never allocate.
+#[derive(Clone, Debug)]
+pub struct Adaptive<M> {
+    n: usize,
+    opts: StepperOptions,
+    ctrl: Controller,
+    hold_below: f64,
+    init_order: i32,
+    st: StepState,
+    t: f64,
+    t_prev: f64,
+    h_acc: f64,
+    y: Vec<f64>,
+    y_new: Vec<f64>,
+    /// Scratch of the first-step estimate: f(t₀, y₀) and f(t₀ + h, y₀ + h f₀).
+    f0: Vec<f64>,
+    f1: Vec<f64>,
+    pub(super) scheme: M,
+    stats: Stats,
+}
+
+impl<M: SchemeInfo> Adaptive<M> {
+    /// Allocates a stepper for systems of dimension `dim`. Call [`Stepper::reset`] before
+    /// stepping (a stepper that was never reset starts from t = 0, y = 0).
+    pub fn new(dim: usize, opts: StepperOptions) -> Self {
+        let c = M::control();
+        Adaptive {
+            n: dim,
+            opts,
+            ctrl: Controller::new(c.expo, c.beta, c.fac_min, c.fac_max),
+            hold_below: c.hold_below,
+            init_order: c.init_order,
+            st: StepState::new(),
+            t: 0.0,
+            t_prev: 0.0,
+            h_acc: 0.0,
+            y: vec![0.0; dim],
+            y_new: vec![0.0; dim],
+            f0: vec![0.0; dim],
+            f1: vec![0.0; dim],
+            scheme: M::new(dim),
+            stats: Stats::default(),
+        }
+    }
+}
+
+impl<M> Adaptive<M> {
+    /// The options in use.
+    pub fn options(&self) -> &StepperOptions {
+        &self.opts
+    }
+
+    /// Size of the last accepted step (0 right after a reset).
+    pub fn h_last(&self) -> f64 {
+        self.h_acc
+    }
+
+    /// Proposed size of the next step.
+    pub fn h_next(&self) -> f64 {
+        self.st.h
+    }
+
+    /// Starts at the current (t, y): the scheme's first stage, the first step size, a fresh
+    /// controller.
+    fn start<S: OdeSystem + ?Sized>(&mut self, sys: &mut S)
+    where
+        M: RkScheme<S>,
+    {
+        assert_eq!(
+            sys.dim(),
+            self.n,
+            "system dimension differs from the stepper's"
+        );
+        let finite = self.scheme.start(sys, self.t, &self.y, &mut self.stats);
+        self.st.bad_start = !finite || !all_finite(&self.y);
+        self.st.h = match self.opts.h_init {
+            Some(h) => h.min(self.opts.h_max),
+            None if self.st.bad_start => 0.0,
+            None => self.first_step(sys),
+        };
+        self.ctrl.reset();
+        self.st.attempts = 0;
+        self.st.last_rejected = false;
+        self.st.initialized = true;
+        self.t_prev = self.t;
+        self.h_acc = 0.0;
+    }
+
+    /// Hairer's automatic first step (one extra evaluation of f).
+    fn first_step<S: OdeSystem + ?Sized>(&mut self, sys: &mut S) -> f64
+    where
+        M: RkScheme<S>,
+    {
+        self.stats.rhs_evals += 1;
+        self.scheme.start_derivative(&mut self.f0);
+        let scheme = &mut self.scheme;
+        initial_step(
+            |t, y, f| scheme.eval_full(sys, t, y, f),
+            self.t,
+            &self.y,
+            &self.f0,
+            self.init_order,
+            &self.opts.tol,
+            self.opts.h_max,
+            &mut self.y_new,
+            &mut self.f1,
+        )
+    }
+
+    /// Takes the accepted step of size `h` (error norm `err`) ending at `t_new`.
+    fn commit(&mut self, h: f64, t_new: f64, err: f64, last: bool) {
+        let mut ratio = self.ctrl.accepted(err);
+        if self.st.last_rejected {
+            ratio = ratio.min(1.0);
+        }
+        if (1.0..=self.hold_below).contains(&ratio) {
+            ratio = 1.0;
+        }
+        self.t_prev = self.t;
+        self.t = t_new;
+        self.h_acc = h;
+        let proposal = h * ratio;
+        self.st.h = if last && ratio >= 1.0 {
+            proposal.max(self.st.h)
+        } else {
+            proposal
+        };
+        self.st.last_rejected = false;
+        self.stats.steps += 1;
+        std::mem::swap(&mut self.y, &mut self.y_new);
+    }
+}
+
+impl<S: OdeSystem + ?Sized, M: RkScheme<S>> Stepper<S> for Adaptive<M> {
+    fn reset(&mut self, sys: &mut S, t0: f64, y0: &[f64]) {
+        assert_eq!(y0.len(), self.n, "state length differs from the stepper's");
+        self.t = t0;
+        self.y.copy_from_slice(y0);
+        self.start(sys);
+    }
+
+    fn step(&mut self, sys: &mut S, t_stop: f64) -> Result<(), OdeError> {
+        if !self.st.initialized {
+            self.start(sys);
+        }
+        if self.st.bad_start {
+            return Err(OdeError::NonFinite { t: self.t });
+        }
+        if self.t >= t_stop {
+            return Ok(());
+        }
+        let mut streak = 0u32;
+        loop {
+            let at = plan_attempt(&mut self.st, &self.opts, self.t, t_stop, streak)?;
+            let (t, h) = (self.t, at.h);
+            let t_new = if at.last { t_stop } else { t + h };
+            let tol = self.opts.tol;
+            let err =
+                self.scheme
+                    .attempt(sys, t, h, &self.y, &mut self.y_new, &tol, &mut self.stats);
+            if err.is_finite()
+                && err <= 1.0
+                && self
+                    .scheme
+                    .accept(sys, t, h, t_new, &self.y, &self.y_new, &mut self.stats)
+            {
+                self.commit(h, t_new, err, at.last);
+                return Ok(());
+            }
+            self.stats.rejected += 1;
+            self.st.last_rejected = true;
+            if err.is_finite() && err > 1.0 {
+                streak = 0;
+                self.st.h = h * self.ctrl.rejected(err);
+            } else {
+                streak += 1;
+                if streak > MAX_NONFINITE_RETRIES {
+                    return Err(OdeError::NonFinite { t: self.t });
+                }
+                self.st.h = 0.1 * h;
+            }
+        }
+    }
+
+    fn t(&self) -> f64 {
+        self.t
+    }
+    fn t_prev(&self) -> f64 {
+        self.t_prev
+    }
+    fn y(&self) -> &[f64] {
+        &self.y
+    }
+    fn interpolate(&self, t: f64, out: &mut [f64]) {
+        let h = self.h_acc;
+        let theta = if h > 0.0 { (t - self.t_prev) / h } else { 0.0 };
+        self.scheme.interpolate(theta, out);
+    }
+    fn stats(&self) -> Stats {
+        self.stats
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Shared numerics.
+// ---------------------------------------------------------------------------------------------
+
+/// Hairer's RMS error norm of `err` against the scale `atol + rtol*max(|y0|, |y1|)`.
+pub(super) fn error_norm(err: &[f64], y0: &[f64], y1: &[f64], tol: &Tolerances) -> f64 {
+    let mut s = 0.0;
+    for i in 0..err.len() {
+        let sk = tol.atol + tol.rtol * y0[i].abs().max(y1[i].abs());
+        let r = err[i] / sk;
+        s += r * r;
+    }
+    (s / err.len().max(1) as f64).sqrt()
+}
+
+/// True when every element is finite.
+pub(super) fn all_finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+/// Hairer's starting step size (HNI / `hinit` of DOPRI5/DOP853), with RMS norms.
+/// `iord` is Hairer's IORD, the order used in the error-per-step model `err ~ h^iord` (5 for
+/// DOPRI5, 8 for DOP853, 4 for ARK4(3)). Uses one evaluation of `f`. `y1`, `f1` are scratch.
+#[allow(clippy::too_many_arguments)]
+fn initial_step<F: FnMut(f64, &[f64], &mut [f64])>(
+    mut f: F,
+    t0: f64,
+    y0: &[f64],
+    f0: &[f64],
+    iord: i32,
+    tol: &Tolerances,
+    h_max: f64,
+    y1: &mut [f64],
+    f1: &mut [f64],
+) -> f64 {
+    let n = y0.len().max(1) as f64;
+    let (mut dnf, mut dny) = (0.0, 0.0);
+    for i in 0..y0.len() {
+        let sk = tol.atol + tol.rtol * y0[i].abs();
+        dnf += (f0[i] / sk).powi(2);
+        dny += (y0[i] / sk).powi(2);
+    }
+    dnf = (dnf / n).sqrt();
+    dny = (dny / n).sqrt();
+    let mut h = if dnf <= 1e-5 || dny <= 1e-5 {
+        1e-6
+    } else {
+        0.01 * dny / dnf
+    };
+    h = h.min(h_max);
+    for i in 0..y0.len() {
+        y1[i] = y0[i] + h * f0[i];
+    }
+    f(t0 + h, y1, f1);
+    let mut der2 = 0.0;
+    for i in 0..y0.len() {
+        let sk = tol.atol + tol.rtol * y0[i].abs();
+        der2 += ((f1[i] - f0[i]) / sk).powi(2);
+    }
+    der2 = (der2 / n).sqrt() / h;
+    let der12 = der2.max(dnf);
+    let h1 = if der12 <= 1e-15 {
+        (h * 1e-3).max(1e-6)
+    } else {
+        (0.01 / der12).powf(1.0 / iord as f64)
+    };
+    let h = (100.0 * h).min(h1).min(h_max);
+    if h.is_finite() && h > 0.0 {
+        h
+    } else {
+        1e-6_f64.min(h_max)
+    }
+}
+
+/// Step-size controller of Hairer's DOPRI5/DOP853 (optionally PI/Lund-stabilised).
+#[derive(Clone, Debug)]
+struct Controller {
+    safety: f64,
+    fac_min: f64,
+    fac_max: f64,
+    /// 1 / (order of the error estimate + 1).
+    expo: f64,
+    /// Lund stabilisation exponent (0 = plain I controller).
+    beta: f64,
+    err_old: f64,
+}
+
+impl Controller {
+    fn new(expo: f64, beta: f64, fac_min: f64, fac_max: f64) -> Self {
+        Controller {
+            safety: 0.9,
+            fac_min,
+            fac_max,
+            expo,
+            beta,
+            err_old: 1e-4,
+        }
+    }
+    fn reset(&mut self) {
+        self.err_old = 1e-4;
+    }
+    /// Ratio h_new / h after an accepted step with error norm `err <= 1`.
+    fn accepted(&mut self, err: f64) -> f64 {
+        let fac11 = err.powf(self.expo - 0.75 * self.beta);
+        let fac = fac11 / self.err_old.powf(self.beta) / self.safety;
+        self.err_old = err.max(1e-4);
+        let r = 1.0 / fac;
+        if r.is_nan() {
+            1.0
+        } else {
+            r.clamp(self.fac_min, self.fac_max)
+        }
+    }
+    /// Ratio h_new / h after a rejected step with error norm `err > 1`.
+    fn rejected(&self, err: f64) -> f64 {
+        let fac11 = err.powf(self.expo - 0.75 * self.beta);
+        (self.safety / fac11).clamp(self.fac_min, 1.0)
+    }
+}
+
+/// Step-size bookkeeping of the retry loop.
+#[derive(Clone, Debug)]
+struct StepState {
+    /// Proposed size of the next step.
+    h: f64,
+    /// Attempts since the last reset.
+    attempts: u64,
+    /// The last attempt was rejected.
+    last_rejected: bool,
+    /// The initial state or derivative was non-finite.
+    bad_start: bool,
+    /// `reset` has been called.
+    initialized: bool,
+}
+
+impl StepState {
+    fn new() -> Self {
+        StepState {
+            h: 0.0,
+            attempts: 0,
+            last_rejected: false,
+            bad_start: false,
+            initialized: false,
+        }
+    }
+}
+
+/// Outcome of choosing the size of the next attempt.
+struct Attempt {
+    h: f64,
+    /// Clipped to end exactly at `t_stop`.
+    last: bool,
+}
+
+/// Chooses the next attempt's step size, or fails (too many steps / too small).
+fn plan_attempt(
+    st: &mut StepState,
+    opts: &StepperOptions,
+    t: f64,
+    t_stop: f64,
+    nonfinite_streak: u32,
+) -> Result<Attempt, OdeError> {
+    if st.attempts >= opts.max_steps {
+        return Err(OdeError::TooManySteps {
+            t,
+            max_steps: opts.max_steps,
+        });
+    }
+    let mut h = st.h.min(opts.h_max);
+    let last = t + 1.01 * h >= t_stop;
+    if last {
+        h = t_stop - t;
+    } else if h < opts.h_min || h <= 16.0 * f64::EPSILON * t.abs() || h.is_nan() {
+        return Err(if nonfinite_streak > 0 {
+            OdeError::NonFinite { t }
+        } else {
+            OdeError::StepSizeTooSmall { t, h }
+        });
+    }
+    st.attempts += 1;
+    Ok(Attempt { h, last })
+}
