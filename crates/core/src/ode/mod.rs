@@ -27,6 +27,8 @@ pub mod adaptive;
 pub mod ark;
 pub mod dop853;
 pub mod dopri5;
+pub mod exprk;
+pub mod phi;
 pub mod root;
 pub mod test_problems;
 
@@ -34,6 +36,7 @@ pub use adaptive::Adaptive;
 pub use ark::Ark436;
 pub use dop853::Dop853;
 pub use dopri5::Dopri5;
+pub use exprk::ExpRk43;
 
 /// A first-order system y' = f(t, y). `&mut self` so systems may keep scratch buffers and counters.
 pub trait OdeSystem {
@@ -124,6 +127,9 @@ pub struct Stats {
     pub rhs_evals: u64,
     /// LU factorisations of `I - h*gamma*A` (only [`Ark436`]; 0 otherwise).
     pub lu_decomps: u64,
+    /// Computations of the φ-functions of A for a new step size (only [`ExpRk43`]; 0
+    /// otherwise).
+    pub matrix_functions: u64,
 }
 
 /// Failures of an integration.
@@ -193,10 +199,18 @@ pub enum Method {
     /// `A y` of a [`SplitSystem`] is treated implicitly (L-stable ESDIRK), the rest explicitly.
     /// 6 evaluations of `N` and 5 linear solves per step.
     Ark436,
+    /// Hochbruck–Ostermann exponential Runge–Kutta 4(3) ([`ExpRk43`]): the linear part `A y`
+    /// of a [`SplitSystem`] is integrated exactly through its φ-functions, `N` explicitly in
+    /// five stages; step sizes follow the variation of `N`, not the eigenvalues of A.
+    /// 5 evaluations of `N` per step.
+    #[serde(rename = "exprk43")]
+    ExpRk43,
 }
 
-/// Any of the three steppers, chosen at run time from a [`Method`]. Implements [`Stepper`] for
+/// Any of the steppers, chosen at run time from a [`Method`]. Implements [`Stepper`] for
 /// [`SplitSystem`]s (the explicit methods then just call `rhs`).
+// One stepper per run: the size of the largest variant does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 pub enum AnyStepper {
     /// See [`Dopri5`].
@@ -205,6 +219,8 @@ pub enum AnyStepper {
     Dop853(Dop853),
     /// See [`Ark436`].
     Ark436(Ark436),
+    /// See [`ExpRk43`].
+    ExpRk43(ExpRk43),
 }
 
 impl AnyStepper {
@@ -214,6 +230,7 @@ impl AnyStepper {
             Method::Dopri5 => AnyStepper::Dopri5(Dopri5::new(dim, opts)),
             Method::Dop853 => AnyStepper::Dop853(Dop853::new(dim, opts)),
             Method::Ark436 => AnyStepper::Ark436(Ark436::new(dim, opts)),
+            Method::ExpRk43 => AnyStepper::ExpRk43(ExpRk43::new(dim, opts)),
         }
     }
 }
@@ -224,6 +241,7 @@ macro_rules! any_dispatch {
             AnyStepper::Dopri5($s) => $e,
             AnyStepper::Dop853($s) => $e,
             AnyStepper::Ark436($s) => $e,
+            AnyStepper::ExpRk43($s) => $e,
         }
     };
 }

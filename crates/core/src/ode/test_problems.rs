@@ -213,6 +213,53 @@ impl SplitSystem for FreeFall {
     }
 }
 
+/// A linear + nonlinear split with a closed-form solution: state (x, v) from (1, 1),
+///
+/// ```text
+/// x' = -x + v + N_x,  N_x = x - v - x^2   (so x' = -x^2)
+/// v' = -v
+/// ```
+///
+/// exact x = 1/(1 + t), v = exp(-t). A = [[-1, 1], [0, -1]] (a Jordan block), N = (N_x, 0).
+#[derive(Clone, Debug, Default)]
+pub struct NonlinearSplit {
+    /// Evaluation counter.
+    pub evals: u64,
+}
+
+impl NonlinearSplit {
+    /// Initial state (1, 1).
+    pub fn y0(&self) -> [f64; 2] {
+        [1.0, 1.0]
+    }
+    /// Exact state at `t`.
+    pub fn exact(&self, t: f64) -> [f64; 2] {
+        [1.0 / (1.0 + t), (-t).exp()]
+    }
+}
+
+impl OdeSystem for NonlinearSplit {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], dydt: &mut [f64]) {
+        self.evals += 1;
+        dydt[0] = -y[0] * y[0];
+        dydt[1] = -y[1];
+    }
+}
+
+impl SplitSystem for NonlinearSplit {
+    fn linear_part(&self, a: &mut [f64]) {
+        a.copy_from_slice(&[-1.0, 1.0, 0.0, -1.0]);
+    }
+    fn nonlinear(&mut self, _t: f64, y: &[f64], out: &mut [f64]) {
+        self.evals += 1;
+        out[0] = y[0] - y[1] - y[0] * y[0];
+        out[1] = 0.0;
+    }
+}
+
 /// Finite-time blow-up y' = y^2, y(0) = 1: exact y = 1/(1 - t), singular at t = 1. (A = 0.)
 #[derive(Clone, Debug, Default)]
 pub struct BlowUp {

@@ -1,0 +1,626 @@
+//! Exponential Runge–Kutta method [`ExpRk43`] for [`SplitSystem`]s y' = A y + N(t, y) with
+//! constant A: Hochbruck & Ostermann's five-stage method of stiff order 4 (SIAM J. Numer.
+//! Anal. 43 (2005) 1069–1090, eq. (5.19)), which treats A exactly through the φ-functions of
+//! [`phi`](super::phi), with an embedded third-order solution from its first four stages, and
+//! the method's natural continuous extension as dense output.
+//!
+//! With Dᵢ = N(t + cᵢh, Uᵢ) − N(t, y), F = A y + N(t, y) = f(t, y), ψₖ(τ) = τᵏφₖ(τA) and
+//! c = (0, ½, ½, 1, ½):
+//!
+//! ```text
+//! U₂ = y + ψ₁(h/2) F
+//! U₃ = y + ψ₁(h/2) F + ψ₂(h/2) 4D₂/h
+//! U₄ = y + ψ₁(h) F + ψ₂(h) (D₂ + D₃)/h
+//! U₅ = y + ψ₁(h/2) F + ψ₂(h/2) (2E + D₄)/h − ψ₃(h/2) 4E/h² + ψ₂(h) E/(4h) − ψ₃(h) E/h²,
+//!      E = D₂ + D₃ − D₄
+//! y₁ = y + ψ₁(h) F + ψ₂(h) (4D₅ − D₄)/h + ψ₃(h) (4D₄ − 8D₅)/h²
+//! ŷ₁ = y + ψ₁(h) F + ψ₂(h) (2D₂ + 2D₃ − D₄)/h + ψ₃(h) (4D₄ − 4D₂ − 4D₃)/h²
+//! ```
+//!
+//! (the published coefficients a₅₂ = ½φ₂(h/2) − φ₃(h) + ¼φ₂(h) − ½φ₃(h/2), a₅₄ = ¼φ₂(h/2) − a₅₂,
+//! b₄ = −φ₂ + 4φ₃, b₅ = 4φ₂ − 8φ₃, rewritten with ψ). The embedded weights
+//! b̂ = (φ₁ − 3φ₂ + 4φ₃, 2φ₂ − 4φ₃, 2φ₂ − 4φ₃, −φ₂ + 4φ₃, 0) satisfy the stiff order conditions
+//! of order 3 (Σb̂ᵢ = φ₁, Σb̂ᵢcᵢ = φ₂, Σb̂ᵢcᵢ²/2 = φ₃, and b̂₂ = b̂₃ makes Σb̂ᵢJψ₂,ᵢ vanish
+//! because ψ₂,₂ = −ψ₂,₃), so y₁ − ŷ₁ = ψ₂(h) 2W/h − ψ₃(h) 4W/h², W = 2N₅ − N₂ − N₃, is an
+//! O(h⁴) error estimate. The dense output
+//! y(t + θh) = y + ψ₁(θh) F + ψ₂(θh)(4D₅ − D₄)/h + ψ₃(θh)(4D₄ − 8D₅)/h²
+//! (the weights with φₖ(hA) → θᵏφₖ(θhA)) is of order 3, exact for N constant in t, and meets
+//! y₁ at θ = 1.
+//!
+//! Exact for any step size when N is constant (the quasi-static response of A to a constant
+//! load), so the step size follows the variation of N rather than the eigenvalues of A.
+//!
+//! The linear part used is the system's A plus the Jacobian of N with respect to the
+//! variables of A's active block, by forward differences at each reset (one evaluation of N
+//! per active variable; see `refine`). For the tether model that moves the reel-rate feedback
+//! of the torque law and the fast part of the thrust into the exact part; without it N
+//! oscillates with the modes and the steps shrink to a few seconds.
+
+// Index loops mirror the published formulas.
+#![allow(clippy::needless_range_loop)]
+
+use super::adaptive::{all_finite, error_norm, Adaptive, ControlParams, RkScheme, SchemeInfo};
+use super::phi::{PhiBlock, PhiSet};
+use super::{SplitSystem, Stats, Tolerances};
+use std::cell::RefCell;
+
+/// Stage nodes.
+const C: [f64; 5] = [0.0, 0.5, 0.5, 1.0, 0.5];
+
+/// Hochbruck–Ostermann exponential Runge–Kutta 4(3) under the shared [`Adaptive`] driver.
+///
+/// Work per accepted step: 5 evaluations of `nonlinear` (4 per rejected retry; the first
+/// stage of the next step is evaluated when a step is accepted, so a driver's event check at
+/// the step end finds it in its cache), 7 products with the φ-functions of the active block of
+/// A, and one computation of the φ-functions at h/2 and h whenever h changed (increases of less
+/// than 20 % are suppressed, as for [`Ark436`](super::Ark436)). `Stats::rhs_evals` counts
+/// `nonlinear` calls. Controller: safety 0.9, ratio in [0.2, 5], exponent 1/4.
+/// Each `interpolate` computes the φ-functions at θh (about 40 small matrix products).
+pub type ExpRk43 = Adaptive<ExpRk43Scheme>;
+
+/// The stages, error estimate and dense output of [`ExpRk43`].
+#[derive(Clone, Debug)]
+pub struct ExpRk43Scheme {
+    n: usize,
+    /// The linear part in use: the system's A plus `da`.
+    a: Vec<f64>,
+    /// ∂N/∂y in the columns of the active block of the system's A (all rows), by forward
+    /// differences at the last reset (row-major n×n, zero in the other columns); subtracted
+    /// from N as `da · y`.
+    da: Vec<f64>,
+    block: PhiBlock,
+    /// ψ at h/2 and h for the current step size.
+    half: PhiSet,
+    full: PhiSet,
+    /// N(t, y) at the start of the step, then N at stages 2..5.
+    n1: Vec<f64>,
+    nk: [Vec<f64>; 4],
+    /// f(t, y) = A y + N(t, y).
+    f1: Vec<f64>,
+    /// Stage vectors, combinations and the error estimate.
+    u: Vec<f64>,
+    w: [Vec<f64>; 3],
+    err: Vec<f64>,
+    /// Dense output: y_prev, F, the ψ₂ and ψ₃ vectors, the step size.
+    dense: [Vec<f64>; 4],
+    dense_h: f64,
+    /// φ-functions at θh for `interpolate` (which takes `&self`).
+    interp: RefCell<(PhiBlock, PhiSet)>,
+}
+
+impl SchemeInfo for ExpRk43Scheme {
+    /// Intended for small dense A (dim <= ~50).
+    fn new(dim: usize) -> Self {
+        let v = || vec![0.0; dim];
+        ExpRk43Scheme {
+            n: dim,
+            a: vec![0.0; dim * dim],
+            da: vec![0.0; dim * dim],
+            block: PhiBlock::new(dim),
+            half: PhiSet::new(dim),
+            full: PhiSet::new(dim),
+            n1: v(),
+            nk: [v(), v(), v(), v()],
+            f1: v(),
+            u: v(),
+            w: [v(), v(), v()],
+            err: v(),
+            dense: [v(), v(), v(), v()],
+            dense_h: 0.0,
+            interp: RefCell::new((PhiBlock::new(dim), PhiSet::new(dim))),
+        }
+    }
+    fn control() -> ControlParams {
+        ControlParams {
+            expo: 0.25,
+            beta: 0.0,
+            fac_min: 0.2,
+            fac_max: 5.0,
+            hold_below: 1.2,
+            init_order: 4,
+        }
+    }
+}
+
+fn matvec(a: &[f64], x: &[f64], out: &mut [f64]) {
+    let n = x.len();
+    for (i, o) in out.iter_mut().enumerate() {
+        let row = &a[i * n..(i + 1) * n];
+        *o = row.iter().zip(x).map(|(r, v)| r * v).sum();
+    }
+}
+
+impl ExpRk43Scheme {
+    /// N'(t, y) = N(t, y) − `da` · y, the nonlinear part that goes with `a`.
+    fn eval_n<S: SplitSystem + ?Sized>(
+        sys: &mut S,
+        da: &[f64],
+        block: &PhiBlock,
+        t: f64,
+        y: &[f64],
+        out: &mut [f64],
+    ) {
+        sys.nonlinear(t, y, out);
+        let n = y.len();
+        for (i, o) in out.iter_mut().enumerate() {
+            let row = &da[i * n..(i + 1) * n];
+            *o -= block.active().iter().map(|&j| row[j] * y[j]).sum::<f64>();
+        }
+    }
+
+    /// Moves the linearisation of N with respect to the variables of A's active block into A:
+    /// one forward difference of N per active index at (t, y), with N(t, y) already in `n1`
+    /// (counted in `rhs_evals`). Any linear part is legitimate (the method integrates
+    /// f = A'y + (f − A'y) for any constant A'); this one takes out of N the terms in which the
+    /// fast variables would make N oscillate at A's frequencies — for the tether, the reel-rate
+    /// feedback of the torque law acting through the mass matrix, and the fast part of the
+    /// thrust and impulse rates. A non-finite difference leaves A as the system gave it.
+    fn refine<S: SplitSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        y: &[f64],
+        stats: &mut Stats,
+    ) {
+        let n = self.n;
+        self.da.fill(0.0);
+        for &j in self.block.active() {
+            let d = f64::EPSILON.sqrt() * y[j].abs().max(1.0);
+            self.u.copy_from_slice(y);
+            self.u[j] += d;
+            let d = self.u[j] - y[j];
+            sys.nonlinear(t, &self.u, &mut self.err);
+            stats.rhs_evals += 1;
+            for i in 0..n {
+                self.da[i * n + j] = (self.err[i] - self.n1[i]) / d;
+            }
+        }
+        if !all_finite(&self.da) {
+            self.da.fill(0.0);
+            return;
+        }
+        for (a, d) in self.a.iter_mut().zip(&self.da) {
+            *a += d;
+        }
+        // N' = N − da·y at the start point.
+        for i in 0..n {
+            let row = &self.da[i * n..(i + 1) * n];
+            self.n1[i] -= self
+                .block
+                .active()
+                .iter()
+                .map(|&j| row[j] * y[j])
+                .sum::<f64>();
+        }
+        self.block.set(&self.a);
+    }
+
+    /// ψ at h/2 and h, unless already there.
+    fn prepare(&mut self, h: f64, stats: &mut Stats) {
+        if self.full.tau != h {
+            stats.matrix_functions += 1;
+            self.block.compute(0.5 * h, &mut self.half);
+            self.block.double_from(&self.half, &mut self.full);
+        }
+    }
+
+    /// u = y + ψ₁(τ) F + Σ ψₖ(τ) wₖ over the given sets.
+    fn combine(&mut self, y: &[f64], terms: &[(bool, [bool; 3])]) {
+        self.u.copy_from_slice(y);
+        for &(use_full, on) in terms {
+            let ps = if use_full { &self.full } else { &self.half };
+            let w = [
+                on[0].then_some(&self.w[0][..]),
+                on[1].then_some(&self.w[1][..]),
+                on[2].then_some(&self.w[2][..]),
+            ];
+            self.block.apply_add(ps, w, &mut self.u);
+        }
+    }
+
+    /// Evaluates N at stage `k` (0-based, ≥ 1) from the state in `u`; D is kept in `nk`.
+    fn stage<S: SplitSystem + ?Sized>(&mut self, sys: &mut S, t: f64, h: f64, k: usize) {
+        let d = &mut self.nk[k - 1];
+        Self::eval_n(sys, &self.da, &self.block, t + C[k] * h, &self.u, d);
+        for i in 0..self.n {
+            d[i] -= self.n1[i];
+        }
+    }
+
+    /// Stages 2–5 (their D = N − N₁ in `nk`).
+    fn stages<S: SplitSystem + ?Sized>(&mut self, sys: &mut S, t: f64, h: f64, y: &[f64]) {
+        let n = self.n;
+        self.w[0].copy_from_slice(&self.f1);
+        self.combine(y, &[(false, [true, false, false])]);
+        self.stage(sys, t, h, 1);
+        for i in 0..n {
+            self.w[1][i] = 4.0 * self.nk[0][i] / h;
+        }
+        self.combine(y, &[(false, [true, true, false])]);
+        self.stage(sys, t, h, 2);
+        for i in 0..n {
+            self.w[1][i] = (self.nk[0][i] + self.nk[1][i]) / h;
+        }
+        self.combine(y, &[(true, [true, true, false])]);
+        self.stage(sys, t, h, 3);
+        self.stage5_state(y, h);
+        self.stage(sys, t, h, 4);
+    }
+
+    /// U₅ into `u`: a half-step and a full-step part.
+    fn stage5_state(&mut self, y: &[f64], h: f64) {
+        let n = self.n;
+        let h2 = h * h;
+        let [w0, w1, w2] = &mut self.w;
+        w0.copy_from_slice(&self.f1);
+        for i in 0..n {
+            let e = self.nk[0][i] + self.nk[1][i] - self.nk[2][i];
+            w1[i] = (2.0 * e + self.nk[2][i]) / h;
+            w2[i] = -4.0 * e / h2;
+        }
+        self.combine(y, &[(false, [true, true, true])]);
+        for i in 0..n {
+            let e = self.nk[0][i] + self.nk[1][i] - self.nk[2][i];
+            self.w[1][i] = e / (4.0 * h);
+            self.w[2][i] = -e / h2;
+        }
+        self.block.apply_add(
+            &self.full,
+            [None, Some(&self.w[1]), Some(&self.w[2])],
+            &mut self.u,
+        );
+    }
+
+    /// y₁ into `y_new` and the error estimate into `err`.
+    fn solution(&mut self, y: &[f64], y_new: &mut [f64], h: f64) {
+        let n = self.n;
+        let h2 = h * h;
+        let [w0, w1, w2] = &mut self.w;
+        w0.copy_from_slice(&self.f1);
+        for i in 0..n {
+            let (d4, d5) = (self.nk[2][i], self.nk[3][i]);
+            w1[i] = (4.0 * d5 - d4) / h;
+            w2[i] = (4.0 * d4 - 8.0 * d5) / h2;
+        }
+        y_new.copy_from_slice(y);
+        self.block.apply_add(
+            &self.full,
+            [Some(&self.w[0]), Some(&self.w[1]), Some(&self.w[2])],
+            y_new,
+        );
+        for i in 0..n {
+            let wv = 2.0 * self.nk[3][i] - self.nk[0][i] - self.nk[1][i];
+            self.w[1][i] = 2.0 * wv / h;
+            self.w[2][i] = -4.0 * wv / h2;
+        }
+        self.err.fill(0.0);
+        self.block.apply_add(
+            &self.full,
+            [None, Some(&self.w[1]), Some(&self.w[2])],
+            &mut self.err,
+        );
+    }
+}
+
+impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
+    /// Reads A (and its active block), evaluates N(t, y) and f = A y + N.
+    fn start(&mut self, sys: &mut S, t: f64, y: &[f64], stats: &mut Stats) -> bool {
+        let n = self.n;
+        sys.linear_part(&mut self.a);
+        let a_finite = self.block.set(&self.a);
+        self.full.tau = f64::NAN;
+        self.half.tau = f64::NAN;
+        self.da.fill(0.0);
+        sys.nonlinear(t, y, &mut self.n1);
+        stats.rhs_evals += 1;
+        if a_finite && all_finite(&self.n1) && all_finite(y) {
+            self.refine(sys, t, y, stats);
+        }
+        self.interp.borrow_mut().0.set(&self.a);
+        matvec(&self.a, y, &mut self.f1);
+        for i in 0..n {
+            self.f1[i] += self.n1[i];
+        }
+        self.dense[0].copy_from_slice(y);
+        for d in &mut self.dense[1..] {
+            d.fill(0.0);
+        }
+        self.dense_h = 0.0;
+        a_finite && all_finite(&self.n1)
+    }
+
+    fn start_derivative(&self, f0: &mut [f64]) {
+        f0.copy_from_slice(&self.f1);
+    }
+
+    fn eval_full(&mut self, sys: &mut S, t: f64, y: &[f64], f: &mut [f64]) {
+        Self::eval_n(sys, &self.da, &self.block, t, y, f);
+        matvec(&self.a, y, &mut self.u);
+        for (fi, ui) in f.iter_mut().zip(self.u.iter()) {
+            *fi += ui;
+        }
+    }
+
+    fn attempt(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        h: f64,
+        y: &[f64],
+        y_new: &mut [f64],
+        tol: &Tolerances,
+        stats: &mut Stats,
+    ) -> f64 {
+        self.prepare(h, stats);
+        self.stages(sys, t, h, y);
+        stats.rhs_evals += 4;
+        self.solution(y, y_new, h);
+        if !all_finite(y_new) || !all_finite(&self.err) {
+            return f64::NAN;
+        }
+        error_norm(&self.err, y, y_new, tol)
+    }
+
+    /// Stores the dense output and evaluates the next step's N and f at the new point.
+    /// Returns false if N there is non-finite.
+    fn accept(
+        &mut self,
+        sys: &mut S,
+        _t: f64,
+        h: f64,
+        t_new: f64,
+        y: &[f64],
+        y_new: &[f64],
+        stats: &mut Stats,
+    ) -> bool {
+        // Next N₁ into u (scratch) before committing anything.
+        Self::eval_n(sys, &self.da, &self.block, t_new, y_new, &mut self.u);
+        stats.rhs_evals += 1;
+        if !all_finite(&self.u) {
+            return false;
+        }
+        let [d0, d1, d2, d3] = &mut self.dense;
+        d0.copy_from_slice(y);
+        d1.copy_from_slice(&self.f1);
+        let h2 = h * h;
+        for i in 0..self.n {
+            let (d4, d5) = (self.nk[2][i], self.nk[3][i]);
+            d2[i] = (4.0 * d5 - d4) / h;
+            d3[i] = (4.0 * d4 - 8.0 * d5) / h2;
+        }
+        self.dense_h = h;
+        self.n1.copy_from_slice(&self.u);
+        matvec(&self.a, y_new, &mut self.f1);
+        for i in 0..self.n {
+            self.f1[i] += self.n1[i];
+        }
+        true
+    }
+
+    fn interpolate(&self, theta: f64, out: &mut [f64]) {
+        let [d0, d1, d2, d3] = &self.dense;
+        out.copy_from_slice(d0);
+        if self.dense_h == 0.0 || theta == 0.0 {
+            return;
+        }
+        let mut guard = self.interp.borrow_mut();
+        let (block, ps) = &mut *guard;
+        block.compute(theta * self.dense_h, ps);
+        block.apply_add(ps, [Some(d1), Some(d2), Some(d3)], out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_problems::*;
+    use super::super::{
+        solve_until, Direction, EventLocator, OdeSystem, Stepper, StepperOptions, StopReason,
+    };
+    use super::*;
+
+    /// Runs to `t_end`; returns (steps, evaluations, final state).
+    fn run<S: SplitSystem>(st: &mut ExpRk43, sys: &mut S, y0: &[f64], t_end: f64) -> Vec<f64> {
+        st.reset(sys, 0.0, y0);
+        while Stepper::<S>::t(st) < t_end {
+            st.step(sys, t_end).expect("integration failed");
+        }
+        Stepper::<S>::y(st).to_vec()
+    }
+
+    #[test]
+    fn fixed_step_order_four() {
+        // NonlinearSplit has the exact solution x = 1/(1 + t), v = exp(-t) (see its doc); with
+        // N nonlinear the refinement cannot make the problem linear, so the classical order
+        // shows: halving h must cut the error by ~2^4 = 16.
+        let errs: Vec<f64> = [0.2, 0.1, 0.05]
+            .iter()
+            .map(|&h| {
+                let mut sys = NonlinearSplit::default();
+                let init = sys.y0();
+                let y = run(&mut ExpRk43::new(2, fixed_opts(h)), &mut sys, &init, 4.0);
+                let ex = sys.exact(4.0);
+                (y[0] - ex[0]).abs().max((y[1] - ex[1]).abs())
+            })
+            .collect();
+        for w in errs.windows(2) {
+            let ratio = w[0] / w[1];
+            assert!(ratio > 12.0 && ratio < 20.0, "ratio {ratio}, errs {errs:?}");
+        }
+    }
+
+    #[test]
+    fn linear_problems_exact_for_any_step() {
+        // A linear system with a constant load is integrated exactly (to round-off) whatever
+        // the step: the harmonic oscillator over 50 periods in 3 steps, and the split oscillator
+        // whose N = -(1 - alpha) w^2 x is linear (moved into A at reset).
+        let t_end = 100.0 * std::f64::consts::PI;
+        let mut ho = HarmonicOscillator::new(1.0);
+        let init = ho.y0();
+        let y = run(
+            &mut ExpRk43::new(2, fixed_opts(t_end / 3.0)),
+            &mut ho,
+            &init,
+            t_end,
+        );
+        let mut ex = [0.0; 2];
+        ho.exact(t_end, &mut ex);
+        assert!(
+            (y[0] - ex[0]).abs() < 1e-11 && (y[1] - ex[1]).abs() < 1e-11,
+            "{y:?}"
+        );
+        let mut so = SplitOscillator::new(1.0, 0.5);
+        let init = so.y0();
+        let y = run(
+            &mut ExpRk43::new(2, fixed_opts(t_end / 7.0)),
+            &mut so,
+            &init,
+            t_end,
+        );
+        so.exact(t_end, &mut ex);
+        assert!(
+            (y[0] - ex[0]).abs() < 1e-9 && (y[1] - ex[1]).abs() < 1e-9,
+            "{y:?}"
+        );
+        // Free fall (nilpotent A, constant N): exact in one step.
+        let mut ff = FreeFall::new(9.81, 100.0);
+        let init = ff.y0();
+        let y = run(&mut ExpRk43::new(2, fixed_opts(3.0)), &mut ff, &init, 3.0);
+        assert!((y[0] - (100.0 - 0.5 * 9.81 * 9.0)).abs() < 1e-12, "{y:?}");
+    }
+
+    #[test]
+    fn stiff_split_far_fewer_steps_than_dopri5_with_forcing_in_either_part() {
+        // The fast damped oscillator driven slowly (see StiffSplit); measured at tol 1e-4:
+        // ExpRk43 7 steps, Dopri5 752 (stability-limited). Unlike the IMEX Ark436, the
+        // exponential method is as good with the forcing in N as in A.
+        for forcing_in_a in [true, false] {
+            let sys0 = StiffSplit {
+                forcing_in_a,
+                ..Default::default()
+            };
+            let reference = sys0.reference(sys0.t_end);
+            let tol = 1e-4;
+            let mut st = ExpRk43::new(6, StepperOptions::with_tol(tol, tol));
+            let mut sys = sys0.clone();
+            let y = run(&mut st, &mut sys, &sys0.y0(), sys0.t_end);
+            let err = (0..6)
+                .map(|i| (y[i] - reference[i]).abs() / (1.0 + reference[i].abs()))
+                .fold(0.0, f64::max);
+            let s = Stepper::<StiffSplit>::stats(&st);
+            assert!(s.steps < 752 / 20, "{forcing_in_a}: {s:?}");
+            // Global error over ~320 fast periods in 7 steps of ~290 s: measured 1.7e-3 (RMS
+            // local tolerance per step, summed over the steps); an O(1) error would mean the
+            // fast mode is not treated exactly.
+            assert!(err < 30.0 * tol, "{forcing_in_a}: {err}");
+        }
+    }
+
+    #[test]
+    fn dense_output_mid_step() {
+        let worst = dense_output_worst(&mut ExpRk43::new(2, StepperOptions::with_tol(1e-8, 1e-8)));
+        // The oscillator is linear, so the dense output is exact up to round-off.
+        assert!(worst < 1e-10, "{worst}");
+        // A nonlinear N: the order-3 continuous extension at quarter points against the exact
+        // flow from the step's starting state (x0/(1 + x0 s), v0 exp(-s)), so global error does
+        // not enter.
+        let mut sys = NonlinearSplit::default();
+        let mut st = ExpRk43::new(2, StepperOptions::with_tol(1e-8, 1e-8));
+        let init = sys.y0();
+        st.reset(&mut sys, 0.0, &init);
+        let (mut worst, mut y) = (0.0f64, [0.0; 2]);
+        while Stepper::<NonlinearSplit>::t(&st) < 4.0 {
+            let y0 = Stepper::<NonlinearSplit>::y(&st).to_vec();
+            st.step(&mut sys, 4.0).unwrap();
+            let (a, b) = (
+                Stepper::<NonlinearSplit>::t_prev(&st),
+                Stepper::<NonlinearSplit>::t(&st),
+            );
+            for q in [0.25, 0.5, 0.75] {
+                let t = a + q * (b - a);
+                Stepper::<NonlinearSplit>::interpolate(&st, t, &mut y);
+                let sd = t - a;
+                let ex = [y0[0] / (1.0 + y0[0] * sd), y0[1] * (-sd).exp()];
+                worst = worst.max((y[0] - ex[0]).abs()).max((y[1] - ex[1]).abs());
+            }
+        }
+        // Order 3: local error O(h^4) against the step's O(h^5); measured 1.1e-6 at tol 1e-8
+        // (96 steps over [0, 4]), 5.7e-5 at 1e-6 and 7.1e-8 at 1e-10. A linear interpolant
+        // would be off by ~1e-3.
+        assert!(worst < 3e-6, "{worst}");
+    }
+
+    #[test]
+    fn events_located_through_the_driver() {
+        // x = cos t crosses zero at pi/2 and 3 pi/2 (exact), found on the dense output.
+        let mut sys = SplitOscillator::new(1.0, 0.5);
+        let mut st = ExpRk43::new(2, StepperOptions::with_tol(1e-6, 1e-6));
+        let init = sys.y0();
+        st.reset(&mut sys, 0.0, &init);
+        let mut loc = EventLocator::new(2, 1);
+        let ev = |_: &mut SplitOscillator, _t: f64, y: &[f64], g: &mut [f64]| g[0] = y[0];
+        let r = solve_until(
+            &mut st,
+            &mut sys,
+            10.0,
+            &[Direction::Either],
+            1e-12,
+            ev,
+            &mut loc,
+        );
+        let Ok(StopReason::RootFound { t, .. }) = r else {
+            panic!("{r:?}")
+        };
+        assert!((t - std::f64::consts::FRAC_PI_2).abs() < 1e-9, "{t}");
+        // Free fall: ground impact at sqrt(2 h0 / g), also exact.
+        let mut ff = FreeFall::new(9.81, 100.0);
+        let mut st = ExpRk43::new(2, StepperOptions::with_tol(1e-6, 1e-6));
+        let init = ff.y0();
+        st.reset(&mut ff, 0.0, &init);
+        let ev = |_: &mut FreeFall, _t: f64, y: &[f64], g: &mut [f64]| g[0] = y[0];
+        let r = solve_until(
+            &mut st,
+            &mut ff,
+            100.0,
+            &[Direction::Falling],
+            1e-12,
+            ev,
+            &mut loc,
+        );
+        let Ok(StopReason::RootFound { t, .. }) = r else {
+            panic!("{r:?}")
+        };
+        assert!((t - ff.impact_time()).abs() < 1e-9, "{t}");
+    }
+
+    #[test]
+    fn stats_and_counts() {
+        let mut sys = NonlinearSplit::default();
+        let mut st = ExpRk43::new(2, StepperOptions::with_tol(1e-8, 1e-8));
+        let init = sys.y0();
+        run(&mut st, &mut sys, &init, 4.0);
+        let s = Stepper::<NonlinearSplit>::stats(&st);
+        // Reset: N(t0, y0), 2 differences (both variables are in A's block), the first-step
+        // estimate; then 4 per attempt and 1 per accepted step (next first stage).
+        assert_eq!(s.rhs_evals, 4 + 4 * (s.steps + s.rejected) + s.steps);
+        assert_eq!(s.rhs_evals, sys.evals);
+        assert!(s.matrix_functions >= 1 && s.matrix_functions <= s.steps + s.rejected);
+    }
+
+    #[test]
+    fn failures_reported() {
+        check_failures(|| ExpRk43::new(1, StepperOptions::with_tol(1e-8, 1e-8)));
+    }
+
+    #[test]
+    fn nonlinear_split_exact_solution() {
+        // The reference formulas satisfy the ODE (central differences, h = 1e-5).
+        let mut sys = NonlinearSplit::default();
+        let (t, d) = (0.7, 1e-5);
+        let (a, b, y) = (sys.exact(t - d), sys.exact(t + d), sys.exact(t));
+        let mut f = [0.0; 2];
+        sys.rhs(t, &y, &mut f);
+        for i in 0..2 {
+            assert!(((b[i] - a[i]) / (2.0 * d) - f[i]).abs() < 1e-8);
+        }
+    }
+}

@@ -1,0 +1,356 @@
+//! The φ-functions of a constant matrix A, for exponential integrators: for a time τ,
+//! ψₖ(τ) = τᵏ φₖ(τA) with φ₀(z) = eᶻ, φₖ₊₁(z) = (φₖ(z) − 1/k!)/z, k = 1, 2, 3, so that
+//! x(τ) = ψ₁(τ) w₁ + ψ₂(τ) w₂ + ψ₃(τ) w₃ solves x' = A x + w₁ + τ w₂ + τ²/2 w₃, x(0) = 0.
+//!
+//! Only the *active* block of A is computed with: the indices whose row or column of A has a
+//! non-zero entry (for the tether model the 2ν + 1 modal coordinates, modal rates and reel
+//! rate). On the other indices A is zero and ψₖ(τ) = τᵏ/k! exactly.
+//!
+//! Algorithm: scaling and squaring for φ-functions (Skaflestad & Wright, Appl. Numer. Math. 59
+//! (2009) 783–799): a Taylor series of φ₃ at σ = τ/2ˢ with ‖σA‖₁ ≤ 1/2 (12 terms: truncation
+//! below 10⁻¹⁶ relative), φ₂, φ₁, e from φₖ(X) = X φₖ₊₁(X) + I/k!, then s doublings
+//! φₖ(2X) = 2⁻ᵏ [eˣ φₖ(X) + Σⱼ₌₁..ₖ φⱼ(X)/(k − j)!]. All buffers are allocated in `new`.
+
+// Index loops mirror the matrix formulas.
+#![allow(clippy::needless_range_loop)]
+
+/// Taylor terms of φ₃ at the scaled argument (‖X‖₁ ≤ 1/2): the first omitted term is below
+/// 0.5¹² / 15! ≈ 2×10⁻¹⁶.
+const TAYLOR_TERMS: usize = 12;
+/// Largest ‖σA‖₁ at which the Taylor series is used.
+const SCALED_NORM: f64 = 0.5;
+
+/// ψ₀ = e^{τA}, ψ₁, ψ₂, ψ₃ on the active block (m×m, row-major) for one τ.
+#[derive(Clone, Debug)]
+pub struct PhiSet {
+    /// The time τ [s] these are for (NaN: none yet).
+    pub tau: f64,
+    e: Vec<f64>,
+    p: [Vec<f64>; 3],
+}
+
+/// The constant matrix A restricted to its active block, with scratch for computing
+/// [`PhiSet`]s.
+#[derive(Clone, Debug)]
+pub struct PhiBlock {
+    n: usize,
+    /// Global indices of the active block.
+    active: Vec<usize>,
+    /// Inactive global indices.
+    inactive: Vec<usize>,
+    /// A on the active block (m×m row-major; capacity n×n).
+    a: Vec<f64>,
+    /// ‖A‖₁ of the active block.
+    norm1: f64,
+    /// Scratch matrices.
+    x: Vec<f64>,
+    t1: Vec<f64>,
+    t2: Vec<f64>,
+}
+
+impl PhiSet {
+    /// Storage for a block of up to `n` × `n`.
+    pub fn new(n: usize) -> Self {
+        PhiSet {
+            tau: f64::NAN,
+            e: vec![0.0; n * n],
+            p: [vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]],
+        }
+    }
+}
+
+/// c = a b for m×m row-major matrices.
+fn matmul(m: usize, a: &[f64], b: &[f64], c: &mut [f64]) {
+    for i in 0..m {
+        let row = &mut c[i * m..(i + 1) * m];
+        row.fill(0.0);
+        for k in 0..m {
+            let aik = a[i * m + k];
+            if aik != 0.0 {
+                let bk = &b[k * m..(k + 1) * m];
+                for j in 0..m {
+                    row[j] += aik * bk[j];
+                }
+            }
+        }
+    }
+}
+
+/// Adds `d` to the diagonal of the m×m matrix `c`.
+fn add_diag(m: usize, c: &mut [f64], d: f64) {
+    for i in 0..m {
+        c[i * m + i] += d;
+    }
+}
+
+impl PhiBlock {
+    /// Scratch for an n×n matrix A.
+    pub fn new(n: usize) -> Self {
+        PhiBlock {
+            n,
+            active: Vec::with_capacity(n),
+            inactive: Vec::with_capacity(n),
+            a: vec![0.0; n * n],
+            norm1: 0.0,
+            x: vec![0.0; n * n],
+            t1: vec![0.0; n * n],
+            t2: vec![0.0; n * n],
+        }
+    }
+
+    /// Reads A (n×n row-major): finds the active block and its 1-norm. Returns false if A has
+    /// a non-finite entry. Does not allocate (the index lists have capacity n).
+    pub fn set(&mut self, a_full: &[f64]) -> bool {
+        let n = self.n;
+        self.active.clear();
+        self.inactive.clear();
+        for i in 0..n {
+            let used = (0..n).any(|j| a_full[i * n + j] != 0.0 || a_full[j * n + i] != 0.0);
+            if used {
+                self.active.push(i);
+            } else {
+                self.inactive.push(i);
+            }
+        }
+        let m = self.active.len();
+        let mut norm1: f64 = 0.0;
+        for (c, &jc) in self.active.iter().enumerate() {
+            let mut col = 0.0;
+            for (r, &ir) in self.active.iter().enumerate() {
+                let v = a_full[ir * n + jc];
+                self.a[r * m + c] = v;
+                col += v.abs();
+            }
+            norm1 = norm1.max(col);
+        }
+        self.norm1 = norm1;
+        a_full.iter().all(|v| v.is_finite())
+    }
+
+    /// Size of the active block.
+    pub fn active_len(&self) -> usize {
+        self.active.len()
+    }
+
+    /// Global indices of the active block, ascending.
+    pub fn active(&self) -> &[usize] {
+        &self.active
+    }
+
+    /// Computes ψ₀..ψ₃ at `tau` into `out`.
+    pub fn compute(&mut self, tau: f64, out: &mut PhiSet) {
+        let s = self.squarings(tau);
+        let sigma = tau / f64::powi(2.0, s as i32);
+        self.taylor(sigma, out);
+        let mut t = sigma;
+        for _ in 0..s {
+            self.double(t, out);
+            t *= 2.0;
+        }
+        out.tau = tau;
+    }
+
+    /// Computes ψ₀..ψ₃ at 2·`half.tau` from those at `half.tau` (one doubling) into `out`.
+    pub fn double_from(&mut self, half: &PhiSet, out: &mut PhiSet) {
+        let mm = self.active.len() * self.active.len();
+        out.e[..mm].copy_from_slice(&half.e[..mm]);
+        for k in 0..3 {
+            out.p[k][..mm].copy_from_slice(&half.p[k][..mm]);
+        }
+        self.double(half.tau, out);
+        out.tau = 2.0 * half.tau;
+    }
+
+    /// Number of doublings s so that ‖τA‖₁ / 2ˢ ≤ 1/2.
+    fn squarings(&self, tau: f64) -> u32 {
+        let x = tau.abs() * self.norm1;
+        if x.is_nan() || x <= SCALED_NORM {
+            return 0;
+        }
+        let s = (x / SCALED_NORM).log2().ceil();
+        if s.is_finite() {
+            s.min(1000.0) as u32
+        } else {
+            0
+        }
+    }
+
+    /// ψₖ(σ) = σᵏ φₖ(σA) by the Taylor series of φ₃ and the recurrence downwards.
+    fn taylor(&mut self, sigma: f64, out: &mut PhiSet) {
+        let m = self.active.len();
+        let mm = m * m;
+        for i in 0..mm {
+            self.x[i] = sigma * self.a[i];
+        }
+        // Horner for φ₃(X) = Σⱼ Xʲ/(j+3)!.
+        let fact = |k: usize| (1..=k).fold(1.0, |f, i| f * i as f64);
+        let p3 = &mut self.t1;
+        p3[..mm].fill(0.0);
+        add_diag(m, p3, 1.0 / fact(TAYLOR_TERMS + 2));
+        for j in (0..TAYLOR_TERMS - 1).rev() {
+            matmul(m, &self.x, p3, &mut self.t2);
+            p3[..mm].copy_from_slice(&self.t2[..mm]);
+            add_diag(m, p3, 1.0 / fact(j + 3));
+        }
+        // φ₂ = X φ₃ + I/2, φ₁ = X φ₂ + I, e = X φ₁ + I.
+        let [q1, q2, q3] = &mut out.p;
+        q3[..mm].copy_from_slice(&p3[..mm]);
+        matmul(m, &self.x, q3, q2);
+        add_diag(m, q2, 0.5);
+        matmul(m, &self.x, q2, q1);
+        add_diag(m, q1, 1.0);
+        matmul(m, &self.x, q1, &mut out.e);
+        add_diag(m, &mut out.e, 1.0);
+        // Scale φₖ to ψₖ = σᵏ φₖ.
+        for (k, q) in [q1, q2, q3].into_iter().enumerate() {
+            let c = sigma.powi(k as i32 + 1);
+            for v in q[..mm].iter_mut() {
+                *v *= c;
+            }
+        }
+    }
+
+    /// ψ at τ → ψ at 2τ: ψ₁ ← e ψ₁ + ψ₁, ψ₂ ← e ψ₂ + τ ψ₁ + ψ₂,
+    /// ψ₃ ← e ψ₃ + τ²/2 ψ₁ + τ ψ₂ + ψ₃, e ← e².
+    fn double(&mut self, tau: f64, out: &mut PhiSet) {
+        let m = self.active.len();
+        let mm = m * m;
+        let [q1, q2, q3] = &mut out.p;
+        matmul(m, &out.e, q3, &mut self.t1);
+        for i in 0..mm {
+            self.t1[i] += 0.5 * tau * tau * q1[i] + tau * q2[i] + q3[i];
+        }
+        q3[..mm].copy_from_slice(&self.t1[..mm]);
+        matmul(m, &out.e, q2, &mut self.t1);
+        for i in 0..mm {
+            self.t1[i] += tau * q1[i] + q2[i];
+        }
+        q2[..mm].copy_from_slice(&self.t1[..mm]);
+        matmul(m, &out.e, q1, &mut self.t1);
+        for i in 0..mm {
+            self.t1[i] += q1[i];
+        }
+        q1[..mm].copy_from_slice(&self.t1[..mm]);
+        matmul(m, &out.e, &out.e, &mut self.t1);
+        out.e[..mm].copy_from_slice(&self.t1[..mm]);
+    }
+
+    /// out += ψ₁ w₁ + ψ₂ w₂ + ψ₃ w₃ (full-length vectors) with the set `ps`; `None` stands for
+    /// a zero vector.
+    pub fn apply_add(&self, ps: &PhiSet, w: [Option<&[f64]>; 3], out: &mut [f64]) {
+        let m = self.active.len();
+        let tau = ps.tau;
+        let poly = [tau, 0.5 * tau * tau, tau * tau * tau / 6.0];
+        for (k, wk) in w.iter().enumerate() {
+            let Some(wk) = wk else { continue };
+            let p = &ps.p[k];
+            for (r, &ir) in self.active.iter().enumerate() {
+                let row = &p[r * m..(r + 1) * m];
+                let mut s = 0.0;
+                for (c, &jc) in self.active.iter().enumerate() {
+                    s += row[c] * wk[jc];
+                }
+                out[ir] += s;
+            }
+            for &i in &self.inactive {
+                out[i] += poly[k] * wk[i];
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// ψₖ(τ) of the scalar a by the closed forms (τ|a| not small).
+    fn psi_scalar(a: f64, tau: f64) -> [f64; 4] {
+        let z = a * tau;
+        let e = z.exp();
+        let p1 = (e - 1.0) / z;
+        let p2 = (p1 - 1.0) / z;
+        let p3 = (p2 - 0.5) / z;
+        [e, tau * p1, tau * tau * p2, tau.powi(3) * p3]
+    }
+
+    #[test]
+    fn scalar_matches_closed_form() {
+        // A = diag(-0.3, 0.2) with an inactive third index: ψₖ against the closed forms
+        // (exact formulas; relative error at round-off level after up to 7 doublings).
+        let a = [-0.3, 0.0, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 0.0];
+        let mut b = PhiBlock::new(3);
+        assert!(b.set(&a));
+        assert_eq!(b.active_len(), 2);
+        for tau in [0.7, 13.0, 100.0] {
+            let mut ps = PhiSet::new(3);
+            b.compute(tau, &mut ps);
+            for (d, ad) in [-0.3, 0.2].iter().enumerate() {
+                let ex = psi_scalar(*ad, tau);
+                // Diagonal entries of the 2x2 active block (row-major, stride 2).
+                let got = [
+                    ps.e[d * 2 + d],
+                    ps.p[0][d * 2 + d],
+                    ps.p[1][d * 2 + d],
+                    ps.p[2][d * 2 + d],
+                ];
+                for k in 0..4 {
+                    let rel = (got[k] - ex[k]).abs() / ex[k].abs();
+                    assert!(
+                        rel < 1e-12,
+                        "tau {tau} a {ad} k {k}: {} vs {}",
+                        got[k],
+                        ex[k]
+                    );
+                }
+            }
+            // The inactive index: x = τ w1 + τ²/2 w2 + τ³/6 w3.
+            let mut out = [0.0; 3];
+            b.apply_add(
+                &ps,
+                [Some(&[0.0, 0.0, 1.0]), None, Some(&[0.0, 0.0, 2.0])],
+                &mut out,
+            );
+            assert!((out[2] - (tau + tau.powi(3) / 3.0)).abs() < 1e-12 * tau.powi(3));
+        }
+    }
+
+    #[test]
+    fn oscillator_matches_rotation() {
+        // A = [[0, 1], [-w², 0]]: e^{τA} is the rotation with cos(wτ), sin(wτ)/w; ψ₁ = ∫e^{sA}ds
+        // = [[sin(wτ)/w, (1 - cos wτ)/w²], [-(1 - cos wτ), sin(wτ)/w]] (exact integrals).
+        let w: f64 = 0.267;
+        let a = [0.0, 1.0, -w * w, 0.0];
+        let mut b = PhiBlock::new(2);
+        b.set(&a);
+        let tau = 95.0;
+        let mut ps = PhiSet::new(2);
+        b.compute(tau, &mut ps);
+        let (s, c) = (w * tau).sin_cos();
+        let e = [c, s / w, -w * s, c];
+        let p1 = [s / w, (1.0 - c) / (w * w), -(1.0 - c), s / w];
+        for i in 0..4 {
+            assert!(
+                (ps.e[i] - e[i]).abs() < 1e-11,
+                "e {i}: {} vs {}",
+                ps.e[i],
+                e[i]
+            );
+            assert!(
+                (ps.p[0][i] - p1[i]).abs() < 1e-9,
+                "p1 {i}: {} vs {}",
+                ps.p[0][i],
+                p1[i]
+            );
+        }
+        // Doubling from τ/2 gives the same as computing at τ.
+        let mut half = PhiSet::new(2);
+        let mut full = PhiSet::new(2);
+        b.compute(tau / 2.0, &mut half);
+        b.double_from(&half, &mut full);
+        for k in 0..3 {
+            for i in 0..4 {
+                assert!((full.p[k][i] - ps.p[k][i]).abs() <= 1e-12 * (1.0 + ps.p[k][i].abs()));
+            }
+        }
+    }
+}
