@@ -38,6 +38,10 @@ pub struct ControlParams {
     /// method with per-step-size factorisations or matrix functions can reuse them (Hairer's
     /// RADAU5 does the same). 1 = never suppress.
     pub hold_below: f64,
+    /// If non-zero, step sizes (other than a step clipped to `t_stop`) are rounded down to
+    /// the grid 2^(k / step_grid) s, so that a method can cache per-step-size matrix functions
+    /// for the few sizes in use.
+    pub step_grid: u32,
     /// Hairer's IORD: the order in the error-per-step model `err ~ h^iord` used by the
     /// automatic first-step estimate.
     pub init_order: i32,
@@ -104,6 +108,7 @@ pub struct Adaptive<M> {
     opts: StepperOptions,
     ctrl: Controller,
     hold_below: f64,
+    step_grid: u32,
     init_order: i32,
     st: StepState,
     t: f64,
@@ -128,6 +133,7 @@ impl<M: SchemeInfo> Adaptive<M> {
             opts,
             ctrl: Controller::new(c.expo, c.beta, c.fac_min, c.fac_max),
             hold_below: c.hold_below,
+            step_grid: c.step_grid,
             init_order: c.init_order,
             st: StepState::new(),
             t: 0.0,
@@ -250,7 +256,14 @@ impl<S: OdeSystem + ?Sized, M: RkScheme<S>> Stepper<S> for Adaptive<M> {
         }
         let mut streak = 0u32;
         loop {
-            let at = plan_attempt(&mut self.st, &self.opts, self.t, t_stop, streak)?;
+            let at = plan_attempt(
+                &mut self.st,
+                &self.opts,
+                self.step_grid,
+                self.t,
+                t_stop,
+                streak,
+            )?;
             let (t, h) = (self.t, at.h);
             let t_new = if at.last { t_stop } else { t + h };
             let tol = self.opts.tol;
@@ -454,10 +467,23 @@ struct Attempt {
     last: bool,
 }
 
+/// The largest 2^(k / grid) (k an integer) not above h > 0.
+fn round_down_to_grid(h: f64, grid: u32) -> f64 {
+    let g = grid as f64;
+    let q = 2f64.powf((h.log2() * g).floor() / g);
+    // Guard against powf rounding up past h.
+    if q > h {
+        2f64.powf(((h.log2() * g).floor() - 1.0) / g)
+    } else {
+        q
+    }
+}
+
 /// Chooses the next attempt's step size, or fails (too many steps / too small).
 fn plan_attempt(
     st: &mut StepState,
     opts: &StepperOptions,
+    grid: u32,
     t: f64,
     t_stop: f64,
     nonfinite_streak: u32,
@@ -470,6 +496,9 @@ fn plan_attempt(
     }
     let mut h = st.h.min(opts.h_max);
     let last = t + 1.01 * h >= t_stop;
+    if grid > 0 && !last && h > 0.0 {
+        h = round_down_to_grid(h, grid);
+    }
     if last {
         h = t_stop - t;
     } else if h < opts.h_min || h <= 16.0 * f64::EPSILON * t.abs() || h.is_nan() {

@@ -152,6 +152,7 @@ impl SchemeInfo for Ark436Scheme {
             fac_min: 0.2,
             fac_max: 5.0,
             hold_below: 1.2,
+            step_grid: 0,
             init_order: 4,
         }
     }

@@ -232,6 +232,7 @@ impl SchemeInfo for Dop853Scheme {
             fac_min: 1.0 / 3.0,
             fac_max: 6.0,
             hold_below: 1.0,
+            step_grid: 0,
             init_order: 8,
         }
     }

@@ -82,6 +82,7 @@ impl SchemeInfo for Dopri5Scheme {
             fac_min: 0.2,
             fac_max: 10.0,
             hold_below: 1.0,
+            step_grid: 0,
             init_order: 5,
         }
     }

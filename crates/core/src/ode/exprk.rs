@@ -44,6 +44,13 @@ use super::phi::{PhiBlock, PhiSet};
 use super::{SplitSystem, Stats, Tolerances};
 use std::cell::RefCell;
 
+/// The driver rounds step sizes down to 2^(k/4) s, so that the φ-functions of a few sizes
+/// serve most steps (at most 16 % below the controller's proposal).
+const STEPS_PER_DOUBLING: u32 = 4;
+
+/// Number of step sizes whose φ-functions are kept.
+const CACHED_SIZES: usize = 4;
+
 /// Stage nodes.
 const C: [f64; 5] = [0.0, 0.5, 0.5, 1.0, 0.5];
 
@@ -52,8 +59,8 @@ const C: [f64; 5] = [0.0, 0.5, 0.5, 1.0, 0.5];
 /// Work per accepted step: 5 evaluations of `nonlinear` (4 per rejected retry; the first
 /// stage of the next step is evaluated when a step is accepted, so a driver's event check at
 /// the step end finds it in its cache), 7 products with the φ-functions of the active block of
-/// A, and one computation of the φ-functions at h/2 and h whenever h changed (increases of less
-/// than 20 % are suppressed, as for [`Ark436`](super::Ark436)). `Stats::rhs_evals` counts
+/// A, and one computation of the φ-functions at h/2 and h whenever h takes a value not among
+/// the last four (the driver keeps h on the grid 2^(k/4) s). `Stats::rhs_evals` counts
 /// `nonlinear` calls. Controller: safety 0.9, ratio in [0.2, 5], exponent 1/4.
 /// Each `interpolate` computes the φ-functions at θh (about 40 small matrix products).
 pub type ExpRk43 = Adaptive<ExpRk43Scheme>;
@@ -72,6 +79,12 @@ pub struct ExpRk43Scheme {
     /// ψ at h/2 and h for the current step size.
     half: PhiSet,
     full: PhiSet,
+    /// Earlier (ψ(h/2), ψ(h)) pairs, reused when the step size returns to one of them (the
+    /// driver keeps h on a geometric grid for this method).
+    cache: [(PhiSet, PhiSet); CACHED_SIZES],
+    cache_next: usize,
+    /// Columns of `da` that can be non-zero.
+    fd_cols: Vec<usize>,
     /// N(t, y) at the start of the step, then N at stages 2..5.
     n1: Vec<f64>,
     nk: [Vec<f64>; 4],
@@ -99,6 +112,9 @@ impl SchemeInfo for ExpRk43Scheme {
             block: PhiBlock::new(dim),
             half: PhiSet::new(dim),
             full: PhiSet::new(dim),
+            cache: std::array::from_fn(|_| (PhiSet::new(dim), PhiSet::new(dim))),
+            cache_next: 0,
+            fd_cols: Vec::with_capacity(dim),
             n1: v(),
             nk: [v(), v(), v(), v()],
             f1: v(),
@@ -116,7 +132,8 @@ impl SchemeInfo for ExpRk43Scheme {
             beta: 0.0,
             fac_min: 0.2,
             fac_max: 5.0,
-            hold_below: 1.2,
+            hold_below: 1.0,
+            step_grid: STEPS_PER_DOUBLING,
             init_order: 4,
         }
     }
@@ -135,7 +152,7 @@ impl ExpRk43Scheme {
     fn eval_n<S: SplitSystem + ?Sized>(
         sys: &mut S,
         da: &[f64],
-        block: &PhiBlock,
+        cols: &[usize],
         t: f64,
         y: &[f64],
         out: &mut [f64],
@@ -144,7 +161,7 @@ impl ExpRk43Scheme {
         let n = y.len();
         for (i, o) in out.iter_mut().enumerate() {
             let row = &da[i * n..(i + 1) * n];
-            *o -= block.active().iter().map(|&j| row[j] * y[j]).sum::<f64>();
+            *o -= cols.iter().map(|&j| row[j] * y[j]).sum::<f64>();
         }
     }
 
@@ -164,7 +181,9 @@ impl ExpRk43Scheme {
     ) {
         let n = self.n;
         self.da.fill(0.0);
-        for &j in self.block.active() {
+        self.fd_cols.clear();
+        self.fd_cols.extend_from_slice(self.block.touched());
+        for &j in self.block.touched() {
             let d = f64::EPSILON.sqrt() * y[j].abs().max(1.0);
             self.u.copy_from_slice(y);
             self.u[j] += d;
@@ -177,6 +196,7 @@ impl ExpRk43Scheme {
         }
         if !all_finite(&self.da) {
             self.da.fill(0.0);
+            self.fd_cols.clear();
             return;
         }
         for (a, d) in self.a.iter_mut().zip(&self.da) {
@@ -185,23 +205,30 @@ impl ExpRk43Scheme {
         // N' = N − da·y at the start point.
         for i in 0..n {
             let row = &self.da[i * n..(i + 1) * n];
-            self.n1[i] -= self
-                .block
-                .active()
-                .iter()
-                .map(|&j| row[j] * y[j])
-                .sum::<f64>();
+            self.n1[i] -= self.fd_cols.iter().map(|&j| row[j] * y[j]).sum::<f64>();
         }
         self.block.set(&self.a);
     }
 
     /// ψ at h/2 and h, unless already there.
     fn prepare(&mut self, h: f64, stats: &mut Stats) {
-        if self.full.tau != h {
-            stats.matrix_functions += 1;
-            self.block.compute(0.5 * h, &mut self.half);
-            self.block.double_from(&self.half, &mut self.full);
+        if self.full.tau == h {
+            return;
         }
+        // Keep the current pair, then take a cached one for h or compute it.
+        let slot = &mut self.cache[self.cache_next];
+        std::mem::swap(&mut slot.0, &mut self.half);
+        std::mem::swap(&mut slot.1, &mut self.full);
+        self.cache_next = (self.cache_next + 1) % CACHED_SIZES;
+        if let Some(k) = self.cache.iter().position(|c| c.1.tau == h) {
+            let slot = &mut self.cache[k];
+            std::mem::swap(&mut slot.0, &mut self.half);
+            std::mem::swap(&mut slot.1, &mut self.full);
+            return;
+        }
+        stats.matrix_functions += 1;
+        self.block.compute(0.5 * h, &mut self.half);
+        self.block.double_from(&self.half, &mut self.full);
     }
 
     /// u = y + ψ₁(τ) F + Σ ψₖ(τ) wₖ over the given sets.
@@ -221,7 +248,7 @@ impl ExpRk43Scheme {
     /// Evaluates N at stage `k` (0-based, ≥ 1) from the state in `u`; D is kept in `nk`.
     fn stage<S: SplitSystem + ?Sized>(&mut self, sys: &mut S, t: f64, h: f64, k: usize) {
         let d = &mut self.nk[k - 1];
-        Self::eval_n(sys, &self.da, &self.block, t + C[k] * h, &self.u, d);
+        Self::eval_n(sys, &self.da, &self.fd_cols, t + C[k] * h, &self.u, d);
         for i in 0..self.n {
             d[i] -= self.n1[i];
         }
@@ -310,7 +337,12 @@ impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
         let a_finite = self.block.set(&self.a);
         self.full.tau = f64::NAN;
         self.half.tau = f64::NAN;
+        for c in &mut self.cache {
+            c.0.tau = f64::NAN;
+            c.1.tau = f64::NAN;
+        }
         self.da.fill(0.0);
+        self.fd_cols.clear();
         sys.nonlinear(t, y, &mut self.n1);
         stats.rhs_evals += 1;
         if a_finite && all_finite(&self.n1) && all_finite(y) {
@@ -334,7 +366,7 @@ impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
     }
 
     fn eval_full(&mut self, sys: &mut S, t: f64, y: &[f64], f: &mut [f64]) {
-        Self::eval_n(sys, &self.da, &self.block, t, y, f);
+        Self::eval_n(sys, &self.da, &self.fd_cols, t, y, f);
         matvec(&self.a, y, &mut self.u);
         for (fi, ui) in f.iter_mut().zip(self.u.iter()) {
             *fi += ui;
@@ -374,7 +406,7 @@ impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
         stats: &mut Stats,
     ) -> bool {
         // Next N₁ into u (scratch) before committing anything.
-        Self::eval_n(sys, &self.da, &self.block, t_new, y_new, &mut self.u);
+        Self::eval_n(sys, &self.da, &self.fd_cols, t_new, y_new, &mut self.u);
         stats.rhs_evals += 1;
         if !all_finite(&self.u) {
             return false;
@@ -553,7 +585,15 @@ mod tests {
     fn events_located_through_the_driver() {
         // x = cos t crosses zero at pi/2 and 3 pi/2 (exact), found on the dense output.
         let mut sys = SplitOscillator::new(1.0, 0.5);
-        let mut st = ExpRk43::new(2, StepperOptions::with_tol(1e-6, 1e-6));
+        // The method is exact on this linear problem, so its steps grow without bound; h_max
+        // keeps two crossings out of one step (the locator's documented requirement).
+        let mut st = ExpRk43::new(
+            2,
+            StepperOptions {
+                h_max: 1.0,
+                ..StepperOptions::with_tol(1e-6, 1e-6)
+            },
+        );
         let init = sys.y0();
         st.reset(&mut sys, 0.0, &init);
         let mut loc = EventLocator::new(2, 1);

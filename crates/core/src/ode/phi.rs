@@ -2,45 +2,57 @@
 //! ψₖ(τ) = τᵏ φₖ(τA) with φ₀(z) = eᶻ, φₖ₊₁(z) = (φₖ(z) − 1/k!)/z, k = 1, 2, 3, so that
 //! x(τ) = ψ₁(τ) w₁ + ψ₂(τ) w₂ + ψ₃(τ) w₃ solves x' = A x + w₁ + τ w₂ + τ²/2 w₃, x(0) = 0.
 //!
-//! Only the *active* block of A is computed with: the indices whose row or column of A has a
-//! non-zero entry (for the tether model the 2ν + 1 modal coordinates, modal rates and reel
-//! rate). On the other indices A is zero and ψₖ(τ) = τᵏ/k! exactly.
+//! Only the *core* block of A is computed with: the indices whose column of A has a non-zero
+//! entry (for the tether model the modal coordinates and rates and the reel rate). It is
+//! closed: a core variable's rate depends only on core variables. The *tail* indices have a
+//! non-zero row but a zero column (nothing depends on them linearly: the length, the angles'
+//! rates, the impulses); their part of the solution is the integral of the core's,
+//! x_tail(τ) = Σₖ A_tail,core ψₖ₊₁(τ) wₖ + τᵏ/k! wₖ,tail, so they need ψ₄ but no larger
+//! matrices. On the remaining indices A is zero and ψₖ(τ) = τᵏ/k! exactly.
 //!
 //! Algorithm: scaling and squaring for φ-functions (Skaflestad & Wright, Appl. Numer. Math. 59
-//! (2009) 783–799): a Taylor series of φ₃ at σ = τ/2ˢ with ‖σA‖₁ ≤ 1/2 (12 terms: truncation
-//! below 10⁻¹⁶ relative), φ₂, φ₁, e from φₖ(X) = X φₖ₊₁(X) + I/k!, then s doublings
+//! (2009) 783–799): a Taylor series of φ₄ at σ = τ/2ˢ with ‖σA‖₁ ≤ 1/2 (12 terms: truncation
+//! below 10⁻¹⁶ relative), φ₃ … φ₁, e from φₖ(X) = X φₖ₊₁(X) + I/k!, then s doublings
 //! φₖ(2X) = 2⁻ᵏ [eˣ φₖ(X) + Σⱼ₌₁..ₖ φⱼ(X)/(k − j)!]. All buffers are allocated in `new`.
 
 // Index loops mirror the matrix formulas.
 #![allow(clippy::needless_range_loop)]
 
-/// Taylor terms of φ₃ at the scaled argument (‖X‖₁ ≤ 1/2): the first omitted term is below
-/// 0.5¹² / 15! ≈ 2×10⁻¹⁶.
+/// Taylor terms of φ₄ at the scaled argument (‖X‖₁ ≤ 1/2): the first omitted term is below
+/// 0.5¹² / 16! ≈ 10⁻¹⁷.
 const TAYLOR_TERMS: usize = 12;
 /// Largest ‖σA‖₁ at which the Taylor series is used.
 const SCALED_NORM: f64 = 0.5;
 
-/// ψ₀ = e^{τA}, ψ₁, ψ₂, ψ₃ on the active block (m×m, row-major) for one τ.
+/// ψ₀ = e^{τA}, ψ₁ … ψ₄ on the core block (m×m, row-major) for one τ, and the tail rows
+/// A_tail,core ψₖ₊₁ for k = 1, 2, 3 (t×m).
 #[derive(Clone, Debug)]
 pub struct PhiSet {
     /// The time τ [s] these are for (NaN: none yet).
     pub tau: f64,
     e: Vec<f64>,
-    p: [Vec<f64>; 3],
+    p: [Vec<f64>; 4],
+    tail: [Vec<f64>; 3],
 }
 
-/// The constant matrix A restricted to its active block, with scratch for computing
+/// The constant matrix A split into its core block and tail rows, with scratch for computing
 /// [`PhiSet`]s.
 #[derive(Clone, Debug)]
 pub struct PhiBlock {
     n: usize,
-    /// Global indices of the active block.
+    /// Global indices of the core block (non-zero column), ascending.
     active: Vec<usize>,
-    /// Inactive global indices.
+    /// Global indices with a non-zero row and a zero column, ascending.
+    tail: Vec<usize>,
+    /// Core and tail together, ascending: every index A touches.
+    touched: Vec<usize>,
+    /// Indices A does not touch.
     inactive: Vec<usize>,
-    /// A on the active block (m×m row-major; capacity n×n).
+    /// A on the core block (m×m row-major; capacity n×n).
     a: Vec<f64>,
-    /// ‖A‖₁ of the active block.
+    /// A on the tail rows and core columns (t×m row-major).
+    a_tail: Vec<f64>,
+    /// ‖A‖₁ of the core block.
     norm1: f64,
     /// Scratch matrices.
     x: Vec<f64>,
@@ -51,10 +63,12 @@ pub struct PhiBlock {
 impl PhiSet {
     /// Storage for a block of up to `n` × `n`.
     pub fn new(n: usize) -> Self {
+        let z = || vec![0.0; n * n];
         PhiSet {
             tau: f64::NAN,
-            e: vec![0.0; n * n],
-            p: [vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]],
+            e: z(),
+            p: [z(), z(), z(), z()],
+            tail: [z(), z(), z()],
         }
     }
 }
@@ -89,8 +103,11 @@ impl PhiBlock {
         PhiBlock {
             n,
             active: Vec::with_capacity(n),
+            tail: Vec::with_capacity(n),
+            touched: Vec::with_capacity(n),
             inactive: Vec::with_capacity(n),
             a: vec![0.0; n * n],
+            a_tail: vec![0.0; n * n],
             norm1: 0.0,
             x: vec![0.0; n * n],
             t1: vec![0.0; n * n],
@@ -98,18 +115,25 @@ impl PhiBlock {
         }
     }
 
-    /// Reads A (n×n row-major): finds the active block and its 1-norm. Returns false if A has
-    /// a non-finite entry. Does not allocate (the index lists have capacity n).
+    /// Reads A (n×n row-major): finds the core block, the tail rows and the core's 1-norm.
+    /// Returns false if A has a non-finite entry. Does not allocate (the index lists have
+    /// capacity n).
     pub fn set(&mut self, a_full: &[f64]) -> bool {
         let n = self.n;
         self.active.clear();
+        self.tail.clear();
+        self.touched.clear();
         self.inactive.clear();
         for i in 0..n {
-            let used = (0..n).any(|j| a_full[i * n + j] != 0.0 || a_full[j * n + i] != 0.0);
-            if used {
-                self.active.push(i);
-            } else {
-                self.inactive.push(i);
+            let col = (0..n).any(|j| a_full[j * n + i] != 0.0);
+            let row = (0..n).any(|j| a_full[i * n + j] != 0.0);
+            match (col, row) {
+                (true, _) => self.active.push(i),
+                (false, true) => self.tail.push(i),
+                (false, false) => self.inactive.push(i),
+            }
+            if col || row {
+                self.touched.push(i);
             }
         }
         let m = self.active.len();
@@ -121,20 +145,23 @@ impl PhiBlock {
                 self.a[r * m + c] = v;
                 col += v.abs();
             }
+            for (r, &ir) in self.tail.iter().enumerate() {
+                self.a_tail[r * m + c] = a_full[ir * n + jc];
+            }
             norm1 = norm1.max(col);
         }
         self.norm1 = norm1;
         a_full.iter().all(|v| v.is_finite())
     }
 
-    /// Size of the active block.
+    /// Size of the core block.
     pub fn active_len(&self) -> usize {
         self.active.len()
     }
 
-    /// Global indices of the active block, ascending.
-    pub fn active(&self) -> &[usize] {
-        &self.active
+    /// Every index A touches (a non-zero row or column), ascending.
+    pub fn touched(&self) -> &[usize] {
+        &self.touched
     }
 
     /// Computes ψ₀..ψ₃ at `tau` into `out`.
@@ -148,17 +175,32 @@ impl PhiBlock {
             t *= 2.0;
         }
         out.tau = tau;
+        self.tail_rows(out);
+    }
+
+    /// out.tail[k] = A_tail,core ψₖ₊₂ (t×m), k = 0, 1, 2.
+    fn tail_rows(&self, out: &mut PhiSet) {
+        let (m, t) = (self.active.len(), self.tail.len());
+        for k in 0..3 {
+            let (p, dst) = (&out.p[k + 1], &mut out.tail[k]);
+            for r in 0..t {
+                for c in 0..m {
+                    dst[r * m + c] = (0..m).map(|j| self.a_tail[r * m + j] * p[j * m + c]).sum();
+                }
+            }
+        }
     }
 
     /// Computes ψ₀..ψ₃ at 2·`half.tau` from those at `half.tau` (one doubling) into `out`.
     pub fn double_from(&mut self, half: &PhiSet, out: &mut PhiSet) {
         let mm = self.active.len() * self.active.len();
         out.e[..mm].copy_from_slice(&half.e[..mm]);
-        for k in 0..3 {
+        for k in 0..4 {
             out.p[k][..mm].copy_from_slice(&half.p[k][..mm]);
         }
         self.double(half.tau, out);
         out.tau = 2.0 * half.tau;
+        self.tail_rows(out);
     }
 
     /// Number of doublings s so that ‖τA‖₁ / 2ˢ ≤ 1/2.
@@ -182,19 +224,21 @@ impl PhiBlock {
         for i in 0..mm {
             self.x[i] = sigma * self.a[i];
         }
-        // Horner for φ₃(X) = Σⱼ Xʲ/(j+3)!.
+        // Horner for φ₄(X) = Σⱼ Xʲ/(j+4)!.
         let fact = |k: usize| (1..=k).fold(1.0, |f, i| f * i as f64);
-        let p3 = &mut self.t1;
-        p3[..mm].fill(0.0);
-        add_diag(m, p3, 1.0 / fact(TAYLOR_TERMS + 2));
+        let p4 = &mut self.t1;
+        p4[..mm].fill(0.0);
+        add_diag(m, p4, 1.0 / fact(TAYLOR_TERMS + 3));
         for j in (0..TAYLOR_TERMS - 1).rev() {
-            matmul(m, &self.x, p3, &mut self.t2);
-            p3[..mm].copy_from_slice(&self.t2[..mm]);
-            add_diag(m, p3, 1.0 / fact(j + 3));
+            matmul(m, &self.x, p4, &mut self.t2);
+            p4[..mm].copy_from_slice(&self.t2[..mm]);
+            add_diag(m, p4, 1.0 / fact(j + 4));
         }
-        // φ₂ = X φ₃ + I/2, φ₁ = X φ₂ + I, e = X φ₁ + I.
-        let [q1, q2, q3] = &mut out.p;
-        q3[..mm].copy_from_slice(&p3[..mm]);
+        // φ₃ = X φ₄ + I/6, φ₂ = X φ₃ + I/2, φ₁ = X φ₂ + I, e = X φ₁ + I.
+        let [q1, q2, q3, q4] = &mut out.p;
+        q4[..mm].copy_from_slice(&p4[..mm]);
+        matmul(m, &self.x, q4, q3);
+        add_diag(m, q3, 1.0 / 6.0);
         matmul(m, &self.x, q3, q2);
         add_diag(m, q2, 0.5);
         matmul(m, &self.x, q2, q1);
@@ -202,7 +246,7 @@ impl PhiBlock {
         matmul(m, &self.x, q1, &mut out.e);
         add_diag(m, &mut out.e, 1.0);
         // Scale φₖ to ψₖ = σᵏ φₖ.
-        for (k, q) in [q1, q2, q3].into_iter().enumerate() {
+        for (k, q) in [q1, q2, q3, q4].into_iter().enumerate() {
             let c = sigma.powi(k as i32 + 1);
             for v in q[..mm].iter_mut() {
                 *v *= c;
@@ -211,11 +255,17 @@ impl PhiBlock {
     }
 
     /// ψ at τ → ψ at 2τ: ψ₁ ← e ψ₁ + ψ₁, ψ₂ ← e ψ₂ + τ ψ₁ + ψ₂,
-    /// ψ₃ ← e ψ₃ + τ²/2 ψ₁ + τ ψ₂ + ψ₃, e ← e².
+    /// ψ₃ ← e ψ₃ + τ²/2 ψ₁ + τ ψ₂ + ψ₃, ψ₄ ← e ψ₄ + τ³/6 ψ₁ + τ²/2 ψ₂ + τ ψ₃ + ψ₄, e ← e².
     fn double(&mut self, tau: f64, out: &mut PhiSet) {
         let m = self.active.len();
         let mm = m * m;
-        let [q1, q2, q3] = &mut out.p;
+        let [q1, q2, q3, q4] = &mut out.p;
+        matmul(m, &out.e, q4, &mut self.t1);
+        for i in 0..mm {
+            self.t1[i] +=
+                tau * tau * tau / 6.0 * q1[i] + 0.5 * tau * tau * q2[i] + tau * q3[i] + q4[i];
+        }
+        q4[..mm].copy_from_slice(&self.t1[..mm]);
         matmul(m, &out.e, q3, &mut self.t1);
         for i in 0..mm {
             self.t1[i] += 0.5 * tau * tau * q1[i] + tau * q2[i] + q3[i];
@@ -247,6 +297,14 @@ impl PhiBlock {
             for (r, &ir) in self.active.iter().enumerate() {
                 let row = &p[r * m..(r + 1) * m];
                 let mut s = 0.0;
+                for (c, &jc) in self.active.iter().enumerate() {
+                    s += row[c] * wk[jc];
+                }
+                out[ir] += s;
+            }
+            for (r, &ir) in self.tail.iter().enumerate() {
+                let row = &ps.tail[k][r * m..(r + 1) * m];
+                let mut s = poly[k] * wk[ir];
                 for (c, &jc) in self.active.iter().enumerate() {
                     s += row[c] * wk[jc];
                 }
@@ -312,6 +370,25 @@ mod tests {
             );
             assert!((out[2] - (tau + tau.powi(3) / 3.0)).abs() < 1e-12 * tau.powi(3));
         }
+    }
+
+    #[test]
+    fn tail_rows_integrate_the_core() {
+        // A = [[0, 1], [0, 0]] (x' = v): v is the core (its column is non-zero), x a tail row.
+        // x' = v + 0, v' = g from 0: v = g τ, x = g τ²/2 (exact); and with w₂ = (1, 0):
+        // x = τ²/2.
+        let mut b = PhiBlock::new(2);
+        b.set(&[0.0, 1.0, 0.0, 0.0]);
+        assert_eq!(b.active_len(), 1);
+        assert_eq!(b.touched(), &[0, 1]);
+        let (g, tau) = (9.81, 37.0);
+        let mut ps = PhiSet::new(2);
+        b.compute(tau, &mut ps);
+        let mut out = [0.0; 2];
+        b.apply_add(&ps, [Some(&[0.0, g]), Some(&[1.0, 0.0]), None], &mut out);
+        assert!((out[1] - g * tau).abs() < 1e-12 * g * tau, "{out:?}");
+        let x = 0.5 * g * tau * tau + 0.5 * tau * tau;
+        assert!((out[0] - x).abs() < 1e-12 * x, "{out:?}");
     }
 
     #[test]

@@ -1,0 +1,157 @@
+//! Work-precision table of the integration methods on the three paper presets (docs/model.md
+//! §7): for each method and tolerance (atol = rtol/100, the default ratio) the accepted steps,
+//! the RHS evaluations of the whole run (stages, event functions, outputs), the best wall time
+//! of three runs, and the relative errors in the end-event time (retrieval or slack) and the
+//! total impulse against DOP853 at rtol 1e-12, atol 1e-14. A last table gives, per preset, the
+//! cheapest setting of each method reaching 1e-4 in both, against today's default (dopri5 at
+//! rtol 1e-6).
+//!
+//! `cargo run --release -p tether-core --example work_precision [-- --methods dopri5,exprk43]`
+use std::time::Instant;
+use tether_core::ode::Method;
+use tether_core::{simulate, Params, Preset, RunOptions, Summary};
+
+const PRESETS: [&str; 3] = ["paper-thrust", "paper-tension-only", "paper-fast"];
+const RTOLS: [f64; 6] = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8];
+const TARGET: f64 = 1e-4;
+
+struct Row {
+    method: Method,
+    rtol: f64,
+    summary: Summary,
+    wall_ms: f64,
+    err_time: f64,
+    err_impulse: f64,
+}
+
+fn run(preset: &str, method: Method, rtol: f64, atol: f64, reps: usize) -> (Summary, f64) {
+    let mut p: Params = (Preset::by_name(preset).expect("preset").build)();
+    p.solver.method = method;
+    p.solver.rtol = rtol;
+    p.solver.atol = atol;
+    let mut best = f64::INFINITY;
+    let mut out = None;
+    for _ in 0..reps {
+        let t0 = Instant::now();
+        let (s, _) = simulate(&p, &RunOptions::default()).expect("valid parameters");
+        best = best.min(t0.elapsed().as_secs_f64());
+        out = Some(s);
+    }
+    (out.expect("reps >= 1"), 1e3 * best)
+}
+
+fn end_time(s: &Summary) -> f64 {
+    s.retrieval_time_s.or(s.slack_time_s).unwrap_or(f64::NAN)
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    if b == 0.0 {
+        (a - b).abs()
+    } else {
+        ((a - b) / b).abs()
+    }
+}
+
+const NAMES: [(Method, &str); 4] = [
+    (Method::Dopri5, "dopri5"),
+    (Method::Dop853, "dop853"),
+    (Method::Ark436, "ark436"),
+    (Method::ExpRk43, "exprk43"),
+];
+
+fn name(m: Method) -> &'static str {
+    NAMES.iter().find(|(k, _)| *k == m).map_or("?", |(_, n)| n)
+}
+
+fn methods_from_args() -> Vec<Method> {
+    let args: Vec<String> = std::env::args().collect();
+    let list = args
+        .iter()
+        .position(|a| a == "--methods")
+        .and_then(|i| args.get(i + 1).cloned())
+        .unwrap_or_else(|| "dopri5,dop853,ark436,exprk43".into());
+    list.split(',')
+        .map(|m| {
+            NAMES
+                .iter()
+                .find(|(_, n)| *n == m)
+                .map(|(k, _)| *k)
+                .unwrap_or_else(|| panic!("unknown method {m}"))
+        })
+        .collect()
+}
+
+fn preset_rows(preset: &str, methods: &[Method]) -> Vec<Row> {
+    let (reference, _) = run(preset, Method::Dop853, 1e-12, 1e-14, 1);
+    println!(
+        "\n#### {preset}: reference dop853 rtol 1e-12: {} at {:.6} s, impulse {:.4} N s\n",
+        reference.outcome.as_str(),
+        end_time(&reference),
+        reference.total_impulse_n_s
+    );
+    println!("| method | rtol | outcome | steps | RHS evals | wall ms (best of 3) | rel. err time | rel. err impulse |");
+    println!("|---|---|---|---|---|---|---|---|");
+    let mut rows = Vec::new();
+    for &method in methods {
+        for &rtol in &RTOLS {
+            if method == Method::Ark436 && rtol < 1e-6 {
+                continue; // 0.5–1.5 million evaluations: known to lose (see the text).
+            }
+            let (s, wall_ms) = run(preset, method, rtol, rtol / 100.0, 3);
+            let row = Row {
+                method,
+                rtol,
+                err_time: rel(end_time(&s), end_time(&reference)),
+                err_impulse: rel(s.total_impulse_n_s, reference.total_impulse_n_s),
+                summary: s,
+                wall_ms,
+            };
+            println!(
+                "| {} | {:.0e} | {} | {} | {} | {:.1} | {:.1e} | {:.1e} |",
+                name(method),
+                rtol,
+                row.summary.outcome.as_str(),
+                row.summary.steps,
+                row.summary.rhs_evals,
+                row.wall_ms,
+                row.err_time,
+                row.err_impulse
+            );
+            rows.push(row);
+        }
+    }
+    rows
+}
+
+fn main() {
+    let methods = methods_from_args();
+    let mut best_lines = Vec::new();
+    for preset in PRESETS {
+        let rows = preset_rows(preset, &methods);
+        let (default, _) = run(preset, Method::Dopri5, 1e-6, 1e-8, 1);
+        for &m in &methods {
+            let best = rows
+                .iter()
+                .filter(|r| r.method == m && r.err_time <= TARGET && r.err_impulse <= TARGET)
+                .min_by_key(|r| r.summary.rhs_evals);
+            if let Some(r) = best {
+                best_lines.push(format!(
+                    "| {preset} | {} | {:.0e} | {} | {:.1} | {:.1e} | {:.1e} | {:.2} |",
+                    name(m),
+                    r.rtol,
+                    r.summary.rhs_evals,
+                    r.wall_ms,
+                    r.err_time,
+                    r.err_impulse,
+                    default.rhs_evals as f64 / r.summary.rhs_evals as f64
+                ));
+            }
+        }
+    }
+    println!("\n#### Cheapest setting reaching {TARGET:.0e} in time and impulse\n");
+    println!("| preset | method | rtol | RHS evals | wall ms | err time | err impulse | RHS ratio vs dopri5 1e-6 |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for l in best_lines {
+        println!("{l}");
+    }
+}
