@@ -1,8 +1,9 @@
 //! ODE integrators for `tether`: the system traits ([`OdeSystem`], [`SplitSystem`]), the
 //! one-step [`Stepper`] interface with dense output, the one adaptive step driver
 //! ([`Adaptive`], in `adaptive.rs`) and the methods it drives ([`Dopri5`], [`Dop853`], the IMEX
-//! [`Ark436`]; each method file holds only its tableau, stages, error estimate and dense
-//! output), and an event-locating driver ([`solve_until`] with the preallocated
+//! [`Ark436`], the exponential [`ExpRk43`] with the φ-functions of `phi.rs`; each method file
+//! holds only its tableau, stages, error estimate and dense output), and an event-locating
+//! driver ([`solve_until`] with the preallocated
 //! [`EventLocator`]).
 //!
 //! # Conventions
@@ -11,8 +12,8 @@
 //!   `sqrt(mean_i (err_i / (atol + rtol * max(|y_i|, |y_new_i|)))^2)`; a step is accepted when
 //!   it is `<= 1`.
 //! * Every buffer is allocated in the constructors (`Dopri5::new`, `Dop853::new`,
-//!   `Ark436::new`, `EventLocator::new`). `reset`, `step`, `interpolate` and `solve_until`
-//!   never allocate.
+//!   `Ark436::new`, `ExpRk43::new`, `EventLocator::new`). `reset`, `step`, `interpolate` and
+//!   `solve_until` never allocate.
 //! * Numerical failure is reported as an [`OdeError`], never as a panic. Panics are reserved for
 //!   programming errors (a state slice whose length differs from the stepper's dimension).
 //! * A step that produces a non-finite stage, solution or error estimate is rejected and
@@ -122,7 +123,8 @@ pub struct Stats {
     /// Rejected step attempts.
     pub rejected: u64,
     /// Right-hand-side evaluations: calls of `OdeSystem::rhs` for the explicit methods, calls of
-    /// `SplitSystem::nonlinear` for [`Ark436`]. Includes those done by `reset` (initial
+    /// `SplitSystem::nonlinear` for [`Ark436`] and [`ExpRk43`] (for the latter including the
+    /// difference Jacobian at each reset). Includes those done by `reset` (initial
     /// derivative and the automatic first-step estimate).
     pub rhs_evals: u64,
     /// LU factorisations of `I - h*gamma*A` (only [`Ark436`]; 0 otherwise).

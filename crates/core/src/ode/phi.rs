@@ -28,7 +28,7 @@ const SCALED_NORM: f64 = 0.5;
 /// A_tail,core ψₖ₊₁ for k = 1, 2, 3 (t×m).
 #[derive(Clone, Debug)]
 pub struct PhiSet {
-    /// The time τ [s] these are for (NaN: none yet).
+    /// The time τ (s) these are for (NaN: none yet).
     pub tau: f64,
     e: Vec<f64>,
     p: [Vec<f64>; 4],
