@@ -49,7 +49,7 @@ use std::cell::RefCell;
 const STEPS_PER_DOUBLING: u32 = 4;
 
 /// Number of step sizes whose φ-functions are kept.
-const CACHED_SIZES: usize = 4;
+const CACHED_SIZES: usize = 8;
 
 /// Stage nodes.
 const C: [f64; 5] = [0.0, 0.5, 0.5, 1.0, 0.5];
@@ -60,7 +60,7 @@ const C: [f64; 5] = [0.0, 0.5, 0.5, 1.0, 0.5];
 /// stage of the next step is evaluated when a step is accepted, so a driver's event check at
 /// the step end finds it in its cache), 7 products with the φ-functions of the active block of
 /// A, and one computation of the φ-functions at h/2 and h whenever h takes a value not among
-/// the last four (the driver keeps h on the grid 2^(k/4) s). `Stats::rhs_evals` counts
+/// the last eight (the driver keeps h on the grid 2^(k/4) s). `Stats::rhs_evals` counts
 /// `nonlinear` calls. Controller: safety 0.9, ratio in [0.2, 5], exponent 1/4.
 /// Each `interpolate` computes the φ-functions at θh (about 40 small matrix products).
 pub type ExpRk43 = Adaptive<ExpRk43Scheme>;

@@ -56,6 +56,8 @@ pub struct PhiBlock {
     norm1: f64,
     /// Scratch matrices.
     x: Vec<f64>,
+    /// Core components of a vector being multiplied.
+    gather: Vec<f64>,
     t1: Vec<f64>,
     t2: Vec<f64>,
 }
@@ -110,6 +112,7 @@ impl PhiBlock {
             a_tail: vec![0.0; n * n],
             norm1: 0.0,
             x: vec![0.0; n * n],
+            gather: vec![0.0; n],
             t1: vec![0.0; n * n],
             t2: vec![0.0; n * n],
         }
@@ -287,28 +290,22 @@ impl PhiBlock {
 
     /// out += ψ₁ w₁ + ψ₂ w₂ + ψ₃ w₃ (full-length vectors) with the set `ps`; `None` stands for
     /// a zero vector.
-    pub fn apply_add(&self, ps: &PhiSet, w: [Option<&[f64]>; 3], out: &mut [f64]) {
+    pub fn apply_add(&mut self, ps: &PhiSet, w: [Option<&[f64]>; 3], out: &mut [f64]) {
         let m = self.active.len();
         let tau = ps.tau;
         let poly = [tau, 0.5 * tau * tau, tau * tau * tau / 6.0];
+        let g = &mut self.gather[..m];
         for (k, wk) in w.iter().enumerate() {
             let Some(wk) = wk else { continue };
-            let p = &ps.p[k];
-            for (r, &ir) in self.active.iter().enumerate() {
-                let row = &p[r * m..(r + 1) * m];
-                let mut s = 0.0;
-                for (c, &jc) in self.active.iter().enumerate() {
-                    s += row[c] * wk[jc];
-                }
-                out[ir] += s;
+            for (gc, &jc) in g.iter_mut().zip(&self.active) {
+                *gc = wk[jc];
             }
-            for (r, &ir) in self.tail.iter().enumerate() {
-                let row = &ps.tail[k][r * m..(r + 1) * m];
-                let mut s = poly[k] * wk[ir];
-                for (c, &jc) in self.active.iter().enumerate() {
-                    s += row[c] * wk[jc];
-                }
-                out[ir] += s;
+            let dot = |row: &[f64]| row.iter().zip(g.iter()).map(|(a, b)| a * b).sum::<f64>();
+            for (row, &ir) in ps.p[k].chunks_exact(m.max(1)).zip(&self.active) {
+                out[ir] += dot(row);
+            }
+            for (row, &ir) in ps.tail[k].chunks_exact(m.max(1)).zip(&self.tail) {
+                out[ir] += poly[k] * wk[ir] + dot(row);
             }
             for &i in &self.inactive {
                 out[i] += poly[k] * wk[i];
