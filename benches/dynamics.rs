@@ -5,6 +5,8 @@
 //!   tether crossing 5 atmosphere bands; side thrusters latched on so every branch runs);
 //! * `rhs_mid/nu3/drag_on`: the same at a mid-retrieval state (5 km deployed, one band);
 //! * `retrieval/PRESET`: one full retrieval of each paper preset with its default solver;
+//! * `retrieval_exprk43_rtol1e-4/PRESET`: the same with the exponential integrator at
+//!   rtol 1e-4, atol 1e-6;
 //! * `batch64/paper-thrust`: 64 dispersed paper-thrust cases run one after the other
 //!   (initial angles, density scale and satellite mass drawn with a local SplitMix64; the
 //!   study runner's own batch bench is in `benches/study.rs`);
@@ -93,6 +95,22 @@ fn bench_retrieval(c: &mut Criterion) {
     g.measurement_time(Duration::from_secs(3));
     for name in ["paper-thrust", "paper-tension-only", "paper-fast"] {
         let p = (Preset::by_name(name).expect("preset").build)();
+        let model = Model::new(&p);
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(run_model(&model, &RunOptions::default()).0.end_time_s))
+        });
+    }
+    g.finish();
+    // The exponential method at rtol 1e-4 (atol 1e-6), where it is within 1e-6 in retrieval
+    // and slack time (docs/model.md section 7), side by side with the default above.
+    let mut g = c.benchmark_group("retrieval_exprk43_rtol1e-4");
+    g.sample_size(20);
+    g.measurement_time(Duration::from_secs(3));
+    for name in ["paper-thrust", "paper-tension-only", "paper-fast"] {
+        let mut p = (Preset::by_name(name).expect("preset").build)();
+        p.solver.method = tether_core::ode::Method::ExpRk43;
+        p.solver.rtol = 1e-4;
+        p.solver.atol = 1e-6;
         let model = Model::new(&p);
         g.bench_function(name, |b| {
             b.iter(|| black_box(run_model(&model, &RunOptions::default()).0.end_time_s))
