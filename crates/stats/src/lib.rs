@@ -13,6 +13,7 @@
 
 pub mod means;
 pub mod multiple;
+pub mod planning;
 pub mod proportions;
 pub mod quantiles;
 pub mod rng;
