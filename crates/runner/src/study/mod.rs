@@ -64,6 +64,10 @@
 pub mod dataset;
 pub mod design;
 pub mod exec;
+pub mod expr;
+pub mod frame;
+pub mod plot;
+pub mod rank;
 pub mod rerun;
 pub mod spec;
 pub mod summarize;
@@ -97,6 +101,9 @@ pub enum StudyCmd {
         #[arg(long)]
         json: bool,
     },
+    /// Rank sweep cells by an objective under probabilistic constraints, with paired
+    /// differences against a baseline cell.
+    Rank(rank::RankArgs),
     /// Re-run one case of a dataset and show that its row is reproduced bit for bit.
     Rerun {
         /// Dataset directory.
@@ -215,6 +222,7 @@ pub fn run(cmd: StudyCmd) -> anyhow::Result<()> {
             Ok(())
         }
         StudyCmd::Summarize { dir, by, json } => summarize::run(&dir, by.as_deref(), json),
+        StudyCmd::Rank(a) => rank::run(&a),
         StudyCmd::Rerun {
             dir,
             case,
