@@ -63,12 +63,14 @@
 
 pub mod dataset;
 pub mod design;
+pub mod envelope;
 pub mod exec;
 pub mod expr;
 pub mod frame;
 pub mod plot;
 pub mod rank;
 pub mod rerun;
+pub mod sensitivity;
 pub mod spec;
 pub mod summarize;
 
@@ -104,6 +106,11 @@ pub enum StudyCmd {
     /// Rank sweep cells by an objective under probabilistic constraints, with paired
     /// differences against a baseline cell.
     Rank(rank::RankArgs),
+    /// Probability of an event in bins of one or two inputs (failure map), with Wilson
+    /// intervals and conditional means.
+    Envelope(envelope::EnvelopeArgs),
+    /// Rank correlations and PRCCs of each output with each sampled or swept input.
+    Sensitivity(sensitivity::SensitivityArgs),
     /// Re-run one case of a dataset and show that its row is reproduced bit for bit.
     Rerun {
         /// Dataset directory.
@@ -223,6 +230,8 @@ pub fn run(cmd: StudyCmd) -> anyhow::Result<()> {
         }
         StudyCmd::Summarize { dir, by, json } => summarize::run(&dir, by.as_deref(), json),
         StudyCmd::Rank(a) => rank::run(&a),
+        StudyCmd::Envelope(a) => envelope::run(&a),
+        StudyCmd::Sensitivity(a) => sensitivity::run(&a),
         StudyCmd::Rerun {
             dir,
             case,

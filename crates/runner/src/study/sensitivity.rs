@@ -1,0 +1,290 @@
+//! `tether study sensitivity DIR`: how strongly each sampled or swept input drives each output
+//! — Spearman rank correlations and partial rank correlation coefficients (PRCC, the other
+//! inputs partialled out), each with its Fisher-z interval and p-value, from tether-stats.
+//! These apply to any design (Monte Carlo, Latin hypercube, Sobol', sweeps).
+//!
+//! Outputs (`--output`, repeatable): a numeric column (its rows with a value) or an event such
+//! as `not completed` (its 0/1 indicator over every row). Default: `retrieval_time_s`,
+//! `total_impulse_n_s` and `not completed`. Inputs: the study's randomly sampled keys and the
+//! swept keys with more than one value, minus any constant in the rows used.
+
+use super::expr::parse_event;
+use super::frame::Frame;
+use super::plot::{self, BarSeries};
+use super::spec::column_name;
+use crate::InputError;
+use anyhow::Result;
+use plotters::style::RGBColor;
+use serde::Serialize;
+use std::path::PathBuf;
+use tether_stats::sensitivity::{prcc, spearman, Correlation};
+
+/// `tether study sensitivity` arguments.
+#[derive(Debug, clap::Args)]
+pub struct SensitivityArgs {
+    /// Dataset directory.
+    pub dir: PathBuf,
+    /// An output column or event (repeatable); default retrieval_time_s, total_impulse_n_s and
+    /// `not completed`.
+    #[arg(long = "output", value_name = "COLUMN|EVENT")]
+    pub outputs: Vec<String>,
+    /// Keep only rows with this event (e.g. one value of a swept key).
+    #[arg(long, value_name = "EVENT")]
+    pub filter: Option<String>,
+    /// Confidence level of the intervals.
+    #[arg(long, default_value_t = 0.95)]
+    pub confidence: f64,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write a bar chart of the PRCCs (PNG).
+    #[arg(long, value_name = "FILE.png")]
+    pub figure: Option<PathBuf>,
+}
+
+/// Sensitivity of one output to one input.
+#[derive(Debug, Clone, Serialize)]
+pub struct Entry {
+    /// Input key.
+    pub input: String,
+    /// Spearman's ρ with interval and p-value (None: degenerate).
+    pub spearman: Option<Correlation>,
+    /// PRCC with interval and p-value (None: degenerate).
+    pub prcc: Option<Correlation>,
+}
+
+/// All inputs for one output.
+#[derive(Debug, Clone, Serialize)]
+pub struct OutputSensitivity {
+    /// Output column or event.
+    pub output: String,
+    /// Rows used.
+    pub n: usize,
+    /// Per input.
+    pub inputs: Vec<Entry>,
+    /// Why a statistic is missing, if one is.
+    pub notes: Vec<String>,
+}
+
+fn inputs_of(f: &Frame) -> Result<Vec<String>> {
+    let Some(s) = &f.study else {
+        return Err(InputError(
+            "sensitivity: the dataset has no study.toml (which columns are inputs?)".into(),
+        )
+        .into());
+    };
+    let mut keys: Vec<String> = s
+        .samples()
+        .iter()
+        .filter(|(_, d)| d.is_random())
+        .map(|(k, _)| k.clone())
+        .chain(
+            s.axes()
+                .iter()
+                .filter(|(_, v)| v.len() > 1)
+                .map(|(k, _)| k.clone()),
+        )
+        .collect();
+    keys.sort();
+    Ok(keys)
+}
+
+fn output_values(f: &Frame, name: &str, warn: &mut Vec<String>) -> Result<Vec<Option<f64>>> {
+    if f.resolve(name).is_some() {
+        return f.numeric(name);
+    }
+    let m = parse_event(name)?.mask(f, warn)?;
+    Ok(m.into_iter()
+        .map(|b| Some(f64::from(u8::from(b))))
+        .collect())
+}
+
+/// Computes rank correlations and PRCCs of every output.
+pub fn analyse(f: &Frame, a: &SensitivityArgs) -> Result<Vec<OutputSensitivity>> {
+    if !(a.confidence > 0.0 && a.confidence < 1.0) {
+        return Err(InputError(format!(
+            "--confidence {}: expected a level in (0, 1)",
+            a.confidence
+        ))
+        .into());
+    }
+    let mut warn = Vec::new();
+    let keep = match &a.filter {
+        Some(t) => parse_event(t)?.mask(f, &mut warn)?,
+        None => vec![true; f.rows()],
+    };
+    let keys = inputs_of(f)?;
+    let cols: Vec<Vec<Option<f64>>> = keys
+        .iter()
+        .map(|k| f.numeric(&column_name(k)))
+        .collect::<Result<_>>()?;
+    let outputs: Vec<String> = if a.outputs.is_empty() {
+        vec![
+            "retrieval_time_s".into(),
+            "total_impulse_n_s".into(),
+            "not completed".into(),
+        ]
+    } else {
+        a.outputs.clone()
+    };
+    outputs
+        .iter()
+        .map(|o| {
+            let y = output_values(f, o, &mut warn)?;
+            let rows: Vec<usize> = (0..f.rows())
+                .filter(|&i| keep[i] && y[i].is_some() && cols.iter().all(|c| c[i].is_some()))
+                .collect();
+            one_output(o, &keys, &cols, &y, &rows, a.confidence, &warn)
+        })
+        .collect()
+}
+
+fn one_output(
+    name: &str,
+    keys: &[String],
+    cols: &[Vec<Option<f64>>],
+    y: &[Option<f64>],
+    rows: &[usize],
+    confidence: f64,
+    warn: &[String],
+) -> Result<OutputSensitivity> {
+    let yv: Vec<f64> = rows.iter().filter_map(|&i| y[i]).collect();
+    let xs: Vec<Vec<f64>> = cols
+        .iter()
+        .map(|c| rows.iter().filter_map(|&i| c[i]).collect())
+        .collect();
+    let varying: Vec<usize> = (0..keys.len())
+        .filter(|&j| xs[j].iter().any(|v| *v != xs[j][0]))
+        .collect();
+    let mut notes: Vec<String> = warn.to_vec();
+    let slices: Vec<&[f64]> = varying.iter().map(|&j| xs[j].as_slice()).collect();
+    let partial = match prcc(&slices, &yv, confidence) {
+        Ok(p) => Some(p),
+        Err(e) => {
+            notes.push(format!("PRCC: {e}"));
+            None
+        }
+    };
+    let mut inputs = Vec::new();
+    for (pos, &j) in varying.iter().enumerate() {
+        let s = match spearman(&xs[j], &yv, confidence) {
+            Ok(s) => Some(s),
+            Err(e) => {
+                notes.push(format!("Spearman {}: {e}", keys[j]));
+                None
+            }
+        };
+        inputs.push(Entry {
+            input: keys[j].clone(),
+            spearman: s,
+            prcc: partial.as_ref().map(|p| p[pos]),
+        });
+    }
+    Ok(OutputSensitivity {
+        output: name.to_string(),
+        n: rows.len(),
+        inputs,
+        notes,
+    })
+}
+
+/// Runs `tether study sensitivity`.
+pub fn run(a: &SensitivityArgs) -> Result<()> {
+    let f = Frame::load(&a.dir)?;
+    let res = analyse(&f, a)?;
+    if let Some(p) = &a.figure {
+        figure(&res, p)?;
+    }
+    if a.json {
+        crate::outln!("{}", serde_json::to_string_pretty(&res)?);
+        return Ok(());
+    }
+    let design = f.study.as_ref().map_or("unknown", |s| s.design().as_str());
+    crate::outln!(
+        "rank correlations (Spearman) and partial rank correlations (PRCC) with Fisher-z {} % intervals; design {design}, {} rows",
+        a.confidence * 100.0,
+        f.rows()
+    );
+    let c = |x: &Option<Correlation>| {
+        x.map(|c| {
+            format!(
+                "{:+.3} [{:+.3}, {:+.3}] p {:.1e}",
+                c.coefficient.estimate, c.coefficient.lower, c.coefficient.upper, c.p_value
+            )
+        })
+        .unwrap_or_else(|| "-".into())
+    };
+    for o in &res {
+        crate::outln!("\n{} (n = {})", o.output, o.n);
+        crate::outln!(
+            "  {:<36} {:<36} {:<36}",
+            "input",
+            "Spearman rho [interval]",
+            "PRCC [interval]"
+        );
+        for e in &o.inputs {
+            crate::outln!(
+                "  {:<36} {:<36} {:<36}",
+                e.input,
+                c(&e.spearman),
+                c(&e.prcc)
+            );
+        }
+        for n in &o.notes {
+            crate::outln!("  note: {n}");
+        }
+    }
+    if let Some(p) = &a.figure {
+        crate::outln!("\nfigure: {}", p.display());
+    }
+    Ok(())
+}
+
+fn figure(res: &[OutputSensitivity], path: &std::path::Path) -> Result<()> {
+    let Some(first) = res.first() else {
+        return Ok(());
+    };
+    let groups: Vec<String> = first
+        .inputs
+        .iter()
+        .map(|e| e.input.rsplit('.').next().unwrap_or(&e.input).to_string())
+        .collect();
+    let shades = [
+        RGBColor(40, 40, 40),
+        RGBColor(140, 140, 140),
+        RGBColor(225, 225, 225),
+        RGBColor(90, 90, 90),
+    ];
+    let series: Vec<BarSeries> = res
+        .iter()
+        .enumerate()
+        .map(|(i, o)| BarSeries {
+            name: format!("PRCC with {}", o.output),
+            values: first
+                .inputs
+                .iter()
+                .map(|e| {
+                    o.inputs
+                        .iter()
+                        .find(|x| x.input == e.input)
+                        .and_then(|x| x.prcc)
+                        .map_or((0.0, 0.0, 0.0), |c| {
+                            (
+                                c.coefficient.estimate,
+                                c.coefficient.lower,
+                                c.coefficient.upper,
+                            )
+                        })
+                })
+                .collect(),
+            fill: shades[i % shades.len()],
+        })
+        .collect();
+    plot::bars(
+        path,
+        "Partial rank correlation of each input with each output",
+        "PRCC",
+        &groups,
+        &series,
+    )
+}
