@@ -5,3 +5,5 @@
 mod simulate;
 #[path = "cli/study.rs"]
 mod study;
+#[path = "cli/tuning.rs"]
+mod tuning;

@@ -80,8 +80,15 @@ impl Axis {
             };
         }
         let (lo, hi) = (distinct[0], distinct[distinct.len() - 1]);
+        // The last edge is the maximum itself (lo + (hi − lo)·N/N can round below it).
         let edges = (0..=bins)
-            .map(|i| lo + (hi - lo) * i as f64 / bins as f64)
+            .map(|i| {
+                if i == bins {
+                    hi
+                } else {
+                    lo + (hi - lo) * i as f64 / bins as f64
+                }
+            })
             .collect();
         Axis {
             column,
@@ -399,12 +406,16 @@ mod tests {
 
     #[test]
     fn bins_are_equal_width_with_a_closed_last_bin_or_one_per_value() {
-        let a = Axis::build("x".into(), &[0.0, 1.0, 2.5, 10.0], 4);
+        let a = Axis::build("x".into(), &[0.0, 1.0, 2.5, 6.0, 10.0], 4);
         assert_eq!(a.edges, vec![0.0, 2.5, 5.0, 7.5, 10.0]);
         assert_eq!(a.bin(0.0), Some(0));
         assert_eq!(a.bin(2.5), Some(1));
         assert_eq!(a.bin(10.0), Some(3), "the maximum falls in the last bin");
         assert_eq!(a.bin(10.5), None);
+        // A maximum that lo + (hi − lo)·N/N rounds below still falls in the last bin.
+        let (lo, hi) = (-0.5986306372115064, -0.21303767665845233);
+        let a = Axis::build("x".into(), &[lo, -0.3, hi], 1);
+        assert_eq!(a.bin(hi), Some(0));
         let d = Axis::build("x".into(), &[1.27e-4, 2e-4, 1.27e-4], 10);
         assert!(d.discrete);
         assert_eq!(d.len(), 2);

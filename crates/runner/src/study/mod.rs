@@ -67,11 +67,13 @@ pub mod envelope;
 pub mod exec;
 pub mod expr;
 pub mod frame;
+pub mod plan;
 pub mod plot;
 pub mod rank;
 pub mod rerun;
 pub mod sensitivity;
 pub mod spec;
+pub mod stop;
 pub mod summarize;
 
 use crate::InputError;
@@ -87,10 +89,14 @@ pub const NIGHTLY: &str = include_str!("../../../../studies/nightly.toml");
 pub enum StudyCmd {
     /// Run a study into a dataset directory (default: the embedded nightly study).
     Run(RunArgs),
-    /// Validate a study spec and report its cases.
+    /// Validate a study spec and say in plain words what it will run and what precision and
+    /// run time its case count gives (from a short calibration run).
     Check {
         /// Study spec (TOML).
         spec: PathBuf,
+        /// Cases of the calibration run (spread over the design; 0: none).
+        #[arg(long, value_name = "N", default_value_t = 8)]
+        pilot: u64,
     },
     /// Outcome counts, slack probability (Wilson 95%) and retrieval-time/impulse statistics.
     Summarize {
@@ -184,48 +190,9 @@ pub fn run(cmd: StudyCmd) -> anyhow::Result<()> {
                 },
             )
         }
-        StudyCmd::Check { spec } => {
+        StudyCmd::Check { spec, pilot } => {
             let s = Study::from_file(&spec)?;
-            crate::outln!("{}: study `{}` is valid", spec.display(), s.name());
-            if !s.description().is_empty() {
-                crate::outln!(
-                    "  question: {}",
-                    s.description()
-                        .split_whitespace()
-                        .collect::<Vec<_>>()
-                        .join(" ")
-                );
-            }
-            crate::outln!("  design {}, seed {}", s.design().as_str(), s.seed());
-            crate::outln!(
-                "  cases: {} = {} cell(s) x {} replicate(s), in {} part(s) of {}",
-                s.total(),
-                s.cells(),
-                s.replicates(),
-                s.parts(),
-                s.cases_per_part()
-            );
-            for (k, v) in s.axes() {
-                crate::outln!(
-                    "  sweep  {k}: {}",
-                    v.iter()
-                        .map(|x| x.to_string())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                );
-            }
-            for (k, d) in s.samples() {
-                crate::outln!("  sample {k}: {d:?}");
-            }
-            crate::outln!(
-                "  input columns: {}",
-                s.inputs()
-                    .iter()
-                    .map(|c| c.column.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            );
-            crate::outln!("  spec sha256 {}", s.hash());
+            crate::out!("{}", plan::report(&s, &spec.display().to_string(), pilot)?);
             Ok(())
         }
         StudyCmd::Summarize { dir, by, json } => summarize::run(&dir, by.as_deref(), json),
