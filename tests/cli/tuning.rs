@@ -263,12 +263,30 @@ fn bad_expressions_exit_2(out: &Path) {
 #[test]
 fn confirmation_spec_checks_with_its_precision() {
     let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../studies/threshold-confirm.toml");
-    let out = tether().args(["study", "check"]).arg(&spec).args(["--pilot", "0"]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = tether()
+        .args(["study", "check"])
+        .arg(&spec)
+        .args(["--pilot", "0"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     // 300 failure-free replicates: one-sided 95 % Wilson bound z²/(n + z²) = 2.70554/302.70554
     // = 0.008938 <= 1 %, which is what the confirmation run is sized for.
-    assert!(text.contains("cases: 2400 = 8 cell(s) x 300 replicate(s)"), "{text}");
-    assert!(text.contains("the one-sided upper bound is 0.008938"), "{text}");
-    assert!(text.contains("P <= 1 % needs 268 failure-free replicates"), "{text}");
+    assert!(
+        text.contains("cases: 2400 = 8 cell(s) x 300 replicate(s)"),
+        "{text}"
+    );
+    assert!(
+        text.contains("the one-sided upper bound is 0.008938"),
+        "{text}"
+    );
+    assert!(
+        text.contains("P <= 1 % needs 268 failure-free replicates"),
+        "{text}"
+    );
 }

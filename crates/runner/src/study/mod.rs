@@ -71,6 +71,7 @@ pub mod plan;
 pub mod plot;
 pub mod rank;
 pub mod rerun;
+pub mod saltelli;
 pub mod sensitivity;
 pub mod spec;
 pub mod stop;

@@ -7,6 +7,10 @@
 //! as `not completed` (its 0/1 indicator over every row). Default: `retrieval_time_s`,
 //! `total_impulse_n_s` and `not completed`. Inputs: the study's randomly sampled keys and the
 //! swept keys with more than one value, minus any constant in the rows used.
+//!
+//! For a study whose rows are in Saltelli layout (design `saltelli`, [`super::saltelli`]),
+//! [`sobol_by_cell`] gives first-order and total Sobol' indices per sweep cell with bootstrap
+//! intervals (tether-stats' Saltelli-2010/Jansen estimators, SALib's).
 
 use super::expr::parse_event;
 use super::frame::Frame;
@@ -17,7 +21,7 @@ use anyhow::Result;
 use plotters::style::RGBColor;
 use serde::Serialize;
 use std::path::PathBuf;
-use tether_stats::sensitivity::{prcc, spearman, Correlation};
+use tether_stats::sensitivity::{prcc, sobol_indices, spearman, Correlation, SobolIndex};
 
 /// `tether study sensitivity` arguments.
 #[derive(Debug, clap::Args)]
@@ -287,4 +291,118 @@ fn figure(res: &[OutputSensitivity], path: &std::path::Path) -> Result<()> {
         &groups,
         &series,
     )
+}
+
+/// Sobol' indices of one output in one sweep cell.
+#[derive(Debug, Clone, Serialize)]
+pub struct CellSobol {
+    /// Sweep cell.
+    pub cell: u64,
+    /// Output column or event.
+    pub output: String,
+    /// Base rows N (the cell has N·(k+2) rows).
+    pub base_rows: usize,
+    /// (key, indices) per random key, in sorted key order.
+    pub indices: Vec<(String, SobolIndex)>,
+}
+
+/// First-order and total Sobol' indices of `output` for each sweep cell of a frame whose cells
+/// hold their rows in Saltelli layout over the `keys` (random keys, sorted), with `resamples`
+/// bootstrap resamples (seeded by the cell id, so reruns print the same intervals).
+pub fn sobol_by_cell(
+    f: &Frame,
+    keys: &[String],
+    output: &str,
+    confidence: f64,
+    resamples: usize,
+) -> Result<Vec<CellSobol>> {
+    let mut warn = Vec::new();
+    let y = output_values(f, output, &mut warn)?;
+    let mut out = Vec::new();
+    for (cell, rows) in f.cells()? {
+        let v: Vec<f64> = rows.iter().filter_map(|&i| y[i]).collect();
+        if v.len() != rows.len() {
+            return Err(InputError(format!(
+                "sensitivity: `{output}` has no value in {} of the {} rows of cell {cell}; Sobol' \
+                 indices need every row (use an event such as `not completed`, or a column defined for every case)",
+                rows.len() - v.len(),
+                rows.len()
+            ))
+            .into());
+        }
+        let idx = sobol_indices(&v, keys.len(), confidence, resamples, cell)?;
+        out.push(CellSobol {
+            cell,
+            output: output.to_string(),
+            base_rows: v.len() / (keys.len() + 2),
+            indices: keys.iter().cloned().zip(idx).collect(),
+        });
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::study::dataset::Cell;
+    use crate::study::design::Dist;
+    use crate::study::saltelli::Saltelli;
+
+    #[test]
+    fn sobol_g_function_by_cell_matches_analytic_indices() {
+        // Sobol' g-function g = Π (|4x_i − 2| + a_i)/(1 + a_i) on U(0,1)^3 with a = (0, 1, 9):
+        // V_i = (1/3)/(1 + a_i)², V = Π(1 + V_i) − 1, S_i = V_i/V, S_Ti = V_i Π_{j≠i}(1 + V_j)/V
+        // (Saltelli et al. 2008, §3.6).
+        let a = [0.0, 1.0, 9.0];
+        let vi: Vec<f64> = a
+            .iter()
+            .map(|ai: &f64| (1.0 / 3.0) / (1.0 + ai).powi(2))
+            .collect();
+        let v = vi.iter().map(|x| 1.0 + x).product::<f64>() - 1.0;
+        let keys: Vec<(String, Dist)> = (0..3)
+            .map(|i| (format!("x{i}"), Dist::Uniform { lo: 0.0, hi: 1.0 }))
+            .collect();
+        let s = Saltelli::new(4, &keys).unwrap();
+        let n = 2048u64 * 5;
+        let g: Vec<f64> = (0..n)
+            .map(|r| {
+                s.unit_row(r)
+                    .iter()
+                    .zip(a)
+                    .map(|(x, ai)| ((4.0 * x - 2.0).abs() + ai) / (1.0 + ai))
+                    .product()
+            })
+            .collect();
+        let f = Frame::from_columns(
+            vec!["cell_id".into(), "replicate".into(), "g".into()],
+            vec![
+                (0..n).map(|_| Cell::U(0)).collect(),
+                (0..n).map(Cell::U).collect(),
+                g.iter().map(|x| Cell::F(x.to_bits())).collect(),
+            ],
+        );
+        let names: Vec<String> = keys.iter().map(|k| k.0.clone()).collect();
+        let res = sobol_by_cell(&f, &names, "g", 0.95, 200).unwrap();
+        assert_eq!(res.len(), 1);
+        assert_eq!(res[0].base_rows, 2048);
+        for (i, (_, idx)) in res[0].indices.iter().enumerate() {
+            let s1 = vi[i] / v;
+            let st = vi[i]
+                * (0..3)
+                    .filter(|&j| j != i)
+                    .map(|j| 1.0 + vi[j])
+                    .product::<f64>()
+                / v;
+            assert!(
+                (idx.first_order.estimate - s1).abs() < 0.04,
+                "S1[{i}] {:?} vs {s1}",
+                idx.first_order
+            );
+            assert!(
+                (idx.total.estimate - st).abs() < 0.04,
+                "ST[{i}] {:?} vs {st}",
+                idx.total
+            );
+        }
+    }
 }
