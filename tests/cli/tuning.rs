@@ -290,3 +290,58 @@ fn confirmation_spec_checks_with_its_precision() {
         "{text}"
     );
 }
+
+/// k = 2 random keys, N = 16 base points: 64 rows in Saltelli layout.
+const SALTELLI: &str = r#"
+[study]
+name = "saltelli-test"
+seed = 3
+design = "saltelli"
+cases = 64
+
+[base.set]
+"initial.length_m" = 10000.0
+"events.time_limit_s" = 3000.0
+
+[sample]
+"initial.alpha_rad" = { dist = "uniform", lo = -0.6, hi = -0.2 }
+"initial.beta_rad" = { dist = "uniform", lo = 0.2, hi = 0.5 }
+"#;
+
+#[test]
+fn saltelli_counts_are_checked_and_sensitivity_gives_sobol_indices() {
+    let tmp = tempfile::tempdir().unwrap();
+    let bad = tmp.path().join("bad.toml");
+    std::fs::write(&bad, SALTELLI.replace("cases = 64", "cases = 60")).unwrap();
+    let a = tether().args(["study", "check"]).arg(&bad).assert().code(2);
+    let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
+    assert!(
+        err.contains("N·(k+2) = N·4") && err.contains("64 (N = 16)"),
+        "{err}"
+    );
+    let spec = tmp.path().join("s.toml");
+    std::fs::write(&spec, SALTELLI).unwrap();
+    let out = tmp.path().join("out");
+    tether()
+        .args(["study", "run"])
+        .arg(&spec)
+        .arg("--out")
+        .arg(&out)
+        .arg("--quiet")
+        .assert()
+        .success();
+    let s = json(&["sensitivity", "--output", "total_impulse_n_s"], &out);
+    let c = &s["sobol"][0];
+    assert_eq!(c["base_rows"], 16);
+    let keys: Vec<&str> = c["indices"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e[0].as_str().unwrap())
+        .collect();
+    assert_eq!(keys, ["initial.alpha_rad", "initial.beta_rad"]);
+    assert_eq!(
+        c["indices"][0][1]["total"]["method"],
+        "sobol_jansen_bootstrap"
+    );
+}

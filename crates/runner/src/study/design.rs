@@ -37,6 +37,9 @@ pub enum Design {
     LatinHypercube,
     /// Owen-scrambled Sobol' sequence over the replicates.
     Sobol,
+    /// Saltelli design for Sobol' indices: N·(k+2) replicates from a scrambled 2k-dimensional
+    /// Sobol' base (see `saltelli.rs`).
+    Saltelli,
 }
 
 impl Design {
@@ -46,6 +49,7 @@ impl Design {
             Design::MonteCarlo => "monte_carlo",
             Design::LatinHypercube => "latin_hypercube",
             Design::Sobol => "sobol",
+            Design::Saltelli => "saltelli",
         }
     }
 }
@@ -386,6 +390,8 @@ pub struct Sampler {
     replicates: u64,
     /// Per sampled key (sorted): key, distribution, design seed, Sobol' directions.
     keys: Vec<SampledKey>,
+    /// The Saltelli design over the random keys (design `saltelli` only).
+    saltelli: Option<super::saltelli::Saltelli>,
 }
 
 impl Sampler {
@@ -396,7 +402,7 @@ impl Sampler {
         let mut dim = 0;
         for (k, d) in keys {
             let (s, dirs) = match design {
-                Design::MonteCarlo => (0, None),
+                Design::MonteCarlo | Design::Saltelli => (0, None),
                 Design::LatinHypercube => (key_seed("lhs", seed, k), None),
                 Design::Sobol => {
                     let dirs = if d.is_random() {
@@ -410,16 +416,35 @@ impl Sampler {
             };
             out.push((k.clone(), d.clone(), s, dirs));
         }
+        let random: Vec<(String, Dist)> = keys
+            .iter()
+            .filter(|(_, d)| d.is_random())
+            .cloned()
+            .collect();
         Sampler {
             design,
             seed,
             replicates,
             keys: out,
+            saltelli: (design == Design::Saltelli)
+                .then(|| super::saltelli::Saltelli::new(seed, &random))
+                .flatten(),
         }
     }
 
     /// The values of every sampled key for replicate `r` (same order as the keys).
     pub fn values(&self, r: u64) -> Vec<toml::Value> {
+        if let Some(sal) = &self.saltelli {
+            let mut row = sal.values(r).into_iter();
+            return self
+                .keys
+                .iter()
+                .map(|(_, d, _, _)| match d.is_random() {
+                    true => row.next().unwrap_or_else(|| d.quantile(0.5)),
+                    false => d.quantile(0.5),
+                })
+                .collect();
+        }
         self.keys
             .iter()
             .map(|(k, d, s, dirs)| {
@@ -435,6 +460,8 @@ impl Sampler {
                             .clamp(f64::MIN_POSITIVE, 1.0 - f64::EPSILON / 2.0);
                         d.quantile(u)
                     }
+                    // Handled above (a Saltelli sampler always has its design).
+                    Design::Saltelli => d.quantile(0.5),
                     Design::Sobol => {
                         let dirs = dirs
                             .as_deref()

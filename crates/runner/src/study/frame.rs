@@ -1,5 +1,6 @@
 //! The rows of a finished (or partial) dataset as columns, for the analysis commands `rank`,
-//! `envelope` and `sensitivity`: loaded in one place through [`dataset::read_cases`], with
+//! `envelope` and `sensitivity`: verified and loaded in one place ([`super::integrity::open_verified`],
+//! [`dataset::read_cases`]), with
 //! the study as run (`DIR/study.toml`) and its full base parameter tree, column lookup by
 //! column name or dotted parameter key, numeric views, the distinct outcomes present, and the
 //! rows of each sweep cell in replicate order.
@@ -25,8 +26,10 @@ pub struct Frame {
 }
 
 impl Frame {
-    /// Loads every case row of `dir` (a dataset directory with `cases/part-*.parquet`).
+    /// Loads every case row of `dir` (a dataset directory with `cases/part-*.parquet`), after
+    /// checking the dataset is complete and consistent (checksums).
     pub fn load(dir: &Path) -> Result<Frame> {
+        super::integrity::open_verified(dir, false)?;
         let (names, rows) = dataset::read_cases(dir)?;
         if rows.is_empty() {
             return Err(InputError(format!(

@@ -12,6 +12,7 @@
 //! [`sobol_by_cell`] gives first-order and total Sobol' indices per sweep cell with bootstrap
 //! intervals (tether-stats' Saltelli-2010/Jansen estimators, SALib's).
 
+use super::design::Design;
 use super::expr::parse_event;
 use super::frame::Frame;
 use super::plot::{self, BarSeries};
@@ -195,6 +196,12 @@ fn one_output(
 /// Runs `tether study sensitivity`.
 pub fn run(a: &SensitivityArgs) -> Result<()> {
     let f = Frame::load(&a.dir)?;
+    if f.study
+        .as_ref()
+        .is_some_and(|s| s.design() == Design::Saltelli)
+    {
+        return run_sobol(&f, a);
+    }
     let res = analyse(&f, a)?;
     if let Some(p) = &a.figure {
         figure(&res, p)?;
@@ -288,6 +295,128 @@ fn figure(res: &[OutputSensitivity], path: &std::path::Path) -> Result<()> {
         path,
         "Partial rank correlation of each input with each output",
         "PRCC",
+        &groups,
+        &series,
+    )
+}
+
+/// Bootstrap resamples of the Sobol' intervals (SALib's default is 100).
+const RESAMPLES: usize = 1000;
+
+/// `sensitivity` on a Saltelli dataset: S1 and ST per cell and output.
+fn run_sobol(f: &Frame, a: &SensitivityArgs) -> Result<()> {
+    if a.filter.is_some() {
+        return Err(InputError("--filter: a Saltelli design's rows must all be used (its layout); filter by sweep cell instead is automatic".into()).into());
+    }
+    let keys: Vec<String> = f
+        .study
+        .as_ref()
+        .map(|s| {
+            s.samples()
+                .iter()
+                .filter(|(_, d)| d.is_random())
+                .map(|(k, _)| k.clone())
+                .collect()
+        })
+        .unwrap_or_default();
+    let defaults = a.outputs.is_empty();
+    let outputs: Vec<String> = if defaults {
+        vec![
+            "retrieval_time_s".into(),
+            "total_impulse_n_s".into(),
+            "not completed".into(),
+        ]
+    } else {
+        a.outputs.clone()
+    };
+    let mut all = Vec::new();
+    let mut notes = Vec::new();
+    for o in &outputs {
+        match sobol_by_cell(f, &keys, o, a.confidence, RESAMPLES) {
+            Ok(r) => all.extend(r),
+            Err(e) if defaults => notes.push(format!("{o}: {e:#}")),
+            Err(e) => return Err(e),
+        }
+    }
+    if let Some(p) = &a.figure {
+        sobol_figure(&all, p)?;
+    }
+    if a.json {
+        crate::outln!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({"sobol": all, "notes": notes}))?
+        );
+        return Ok(());
+    }
+    crate::outln!(
+        "first-order (S1, Saltelli 2010) and total (ST, Jansen) Sobol' indices with {} % bootstrap intervals ({RESAMPLES} resamples); design saltelli, {} rows",
+        a.confidence * 100.0,
+        f.rows()
+    );
+    let e =
+        |x: &tether_stats::Estimate| format!("{:.3} [{:.3}, {:.3}]", x.estimate, x.lower, x.upper);
+    for c in &all {
+        crate::outln!(
+            "\ncell {}, {} (N = {} base rows)",
+            c.cell,
+            c.output,
+            c.base_rows
+        );
+        crate::outln!(
+            "  {:<36} {:<26} {:<26}",
+            "input",
+            "S1 [interval]",
+            "ST [interval]"
+        );
+        for (k, i) in &c.indices {
+            crate::outln!("  {:<36} {:<26} {:<26}", k, e(&i.first_order), e(&i.total));
+        }
+    }
+    for n in &notes {
+        crate::outln!("note: {n}");
+    }
+    if let Some(p) = &a.figure {
+        crate::outln!("\nfigure: {}", p.display());
+    }
+    Ok(())
+}
+
+fn sobol_figure(all: &[CellSobol], path: &std::path::Path) -> Result<()> {
+    let Some(first) = all.first() else {
+        return Ok(());
+    };
+    let groups: Vec<String> = first
+        .indices
+        .iter()
+        .map(|(k, _)| k.rsplit('.').next().unwrap_or(k).to_string())
+        .collect();
+    let shades = [
+        RGBColor(40, 40, 40),
+        RGBColor(200, 200, 200),
+        RGBColor(100, 100, 100),
+        RGBColor(240, 240, 240),
+    ];
+    let mut series = Vec::new();
+    for c in all.iter().filter(|c| c.cell == first.cell) {
+        for (j, name) in ["S1", "ST"].iter().enumerate() {
+            series.push(BarSeries {
+                name: format!("{name} of {}", c.output),
+                values: c
+                    .indices
+                    .iter()
+                    .map(|(_, i)| {
+                        let e = if j == 0 { i.first_order } else { i.total };
+                        (e.estimate, e.lower, e.upper)
+                    })
+                    .collect(),
+                fill: shades[series.len() % shades.len()],
+            });
+        }
+    }
+    plot::bars(
+        path,
+        &format!("Sobol' indices, cell {}", first.cell),
+        "index",
         &groups,
         &series,
     )

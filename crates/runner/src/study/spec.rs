@@ -646,6 +646,9 @@ impl Study {
                 ),
             ));
         }
+        if design == Design::Saltelli {
+            check_saltelli(origin, count_key, random, replicates)?;
+        }
         let cases_per_part = s
             .cases_per_part
             .unwrap_or_else(|| default_cases_per_part(total));
@@ -1066,6 +1069,37 @@ fn to_dist(rd: RawDist, origin: &str, k: &str) -> anyhow::Result<Dist> {
             Dist::Choice { values, weights }
         }
     })
+}
+
+/// A Saltelli design needs 1 to 16 random keys and N·(k+2) replicates with N a power of two.
+fn check_saltelli(origin: &str, count_key: &str, k: usize, replicates: u64) -> anyhow::Result<()> {
+    if k == 0 || k > super::saltelli::MAX_KEYS {
+        return Err(bad(
+            origin,
+            "sample",
+            format!(
+                "{k} random keys: the saltelli design needs 1 to {}",
+                super::saltelli::MAX_KEYS
+            ),
+        ));
+    }
+    let per = k as u64 + 2;
+    let n = replicates / per;
+    if !replicates.is_multiple_of(per) || n < 2 || !n.is_power_of_two() || n > 1 << 32 {
+        let lo = (replicates / per).max(2).next_power_of_two() / 2;
+        return Err(bad(
+            origin,
+            count_key,
+            format!(
+                "{replicates}: the saltelli design with k = {k} random keys needs N·(k+2) = N·{per} replicates with N a power of two ≥ 2, e.g. {} (N = {}) or {} (N = {})",
+                lo.max(2) * per,
+                lo.max(2),
+                lo.max(2) * 2 * per,
+                lo.max(2) * 2
+            ),
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
