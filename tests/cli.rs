@@ -7,3 +7,5 @@ mod cluster;
 mod simulate;
 #[path = "cli/study.rs"]
 mod study;
+#[path = "cli/tuning.rs"]
+mod tuning;

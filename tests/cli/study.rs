@@ -686,9 +686,17 @@ fn rerun_reproduces_a_row_bit_for_bit() {
 
 #[test]
 fn shipped_specs_are_valid() {
-    for name in ["nightly", "threshold-sweep", "robustness"] {
+    let shipped: Vec<String> = std::fs::read_dir(repo().join("studies"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert!(shipped.len() >= 4, "{shipped:?}");
+    for name in &shipped {
         let p = repo().join("studies").join(format!("{name}.toml"));
-        let out = run_ok(&["study", "check", s(&p)]);
+        let out = run_ok(&["study", "check", s(&p), "--pilot", "0"]);
         assert!(out.contains("is valid"), "{name}: {out}");
     }
 }

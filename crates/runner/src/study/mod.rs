@@ -67,7 +67,10 @@
 pub mod claim;
 pub mod dataset;
 pub mod design;
+pub mod envelope;
 pub mod exec;
+pub mod expr;
+pub mod frame;
 pub mod init;
 pub mod integrity;
 pub mod journal;
@@ -75,10 +78,16 @@ pub mod layout;
 pub mod lease;
 pub mod manifest;
 pub mod merge;
+pub mod plan;
+pub mod plot;
 pub mod progress;
+pub mod rank;
 pub mod rerun;
+pub mod saltelli;
+pub mod sensitivity;
 pub mod spec;
 pub mod status;
+pub mod stop;
 pub mod summarize;
 pub mod writer;
 
@@ -95,10 +104,14 @@ pub const NIGHTLY: &str = include_str!("../../../../studies/nightly.toml");
 pub enum StudyCmd {
     /// Run a study into a dataset directory (default: the embedded nightly study).
     Run(RunArgs),
-    /// Validate a study spec and report its cases.
+    /// Validate a study spec and say in plain words what it will run and what precision and
+    /// run time its case count gives (from a short calibration run).
     Check {
         /// Study spec (TOML).
         spec: PathBuf,
+        /// Cases of the calibration run (spread over the design; 0: none).
+        #[arg(long, value_name = "N", default_value_t = 8)]
+        pilot: u64,
     },
     /// Outcome counts, slack probability (Wilson 95%) and retrieval-time/impulse statistics.
     Summarize {
@@ -130,6 +143,14 @@ pub enum StudyCmd {
         #[arg(required = true)]
         dirs: Vec<PathBuf>,
     },
+    /// Rank sweep cells by an objective under probabilistic constraints, with paired
+    /// differences against a baseline cell.
+    Rank(rank::RankArgs),
+    /// Probability of an event in bins of one or two inputs (failure map), with Wilson
+    /// intervals and conditional means.
+    Envelope(envelope::EnvelopeArgs),
+    /// Rank correlations and PRCCs of each output with each sampled or swept input.
+    Sensitivity(sensitivity::SensitivityArgs),
     /// Re-run one case of a dataset and show that its row is reproduced bit for bit.
     Rerun {
         /// Dataset directory.
@@ -205,48 +226,9 @@ pub fn run(cmd: StudyCmd) -> anyhow::Result<()> {
                 },
             )
         }
-        StudyCmd::Check { spec } => {
+        StudyCmd::Check { spec, pilot } => {
             let s = Study::from_file(&spec)?;
-            crate::outln!("{}: study `{}` is valid", spec.display(), s.name());
-            if !s.description().is_empty() {
-                crate::outln!(
-                    "  question: {}",
-                    s.description()
-                        .split_whitespace()
-                        .collect::<Vec<_>>()
-                        .join(" ")
-                );
-            }
-            crate::outln!("  design {}, seed {}", s.design().as_str(), s.seed());
-            crate::outln!(
-                "  cases: {} = {} cell(s) x {} replicate(s), in {} part(s) of {}",
-                s.total(),
-                s.cells(),
-                s.replicates(),
-                s.parts(),
-                s.cases_per_part()
-            );
-            for (k, v) in s.axes() {
-                crate::outln!(
-                    "  sweep  {k}: {}",
-                    v.iter()
-                        .map(|x| x.to_string())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                );
-            }
-            for (k, d) in s.samples() {
-                crate::outln!("  sample {k}: {d:?}");
-            }
-            crate::outln!(
-                "  input columns: {}",
-                s.inputs()
-                    .iter()
-                    .map(|c| c.column.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            );
-            crate::outln!("  spec sha256 {}", s.hash());
+            crate::out!("{}", plan::report(&s, &spec.display().to_string(), pilot)?);
             Ok(())
         }
         StudyCmd::Summarize {
@@ -259,6 +241,9 @@ pub fn run(cmd: StudyCmd) -> anyhow::Result<()> {
             warn_incomplete(&d);
             summarize::run(&dir, by.as_deref(), json)
         }
+        StudyCmd::Rank(a) => rank::run(&a),
+        StudyCmd::Envelope(a) => envelope::run(&a),
+        StudyCmd::Sensitivity(a) => sensitivity::run(&a),
         StudyCmd::Rerun {
             dir,
             case,
