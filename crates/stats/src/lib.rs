@@ -165,3 +165,6 @@ pub(crate) fn check_len(what: &'static str, len: usize, needed: usize) -> Result
         Ok(())
     }
 }
+
+/// Quantile shifts between two samples (appended; see the module).
+pub mod shift;
