@@ -1,6 +1,8 @@
 //! End-to-end tests of the `tether` binary, run from the outside with assert_cmd: one harness,
 //! one module per command family (in `tests/cli/`).
 
+#[path = "cli/nightly.rs"]
+mod nightly;
 #[path = "cli/simulate.rs"]
 mod simulate;
 #[path = "cli/study.rs"]

@@ -586,11 +586,13 @@ fn summarize_gives_wilson_interval_of_a_known_count() {
     assert_eq!(g["outcomes"]["timeout"], 20);
     assert_eq!(g["slack"]["count"], 0);
     assert_eq!(g["slack"]["n"], 20);
+    assert_eq!(g["slack"]["method"], "wilson");
     let z: f64 = 1.959963984540054;
-    let hi = g["slack"]["wilson95"][1].as_f64().unwrap();
+    let hi = g["slack"]["upper"].as_f64().unwrap();
     assert!((hi - z * z / (20.0 + z * z)).abs() < 1e-12, "{hi}");
-    assert!(g["retrieval_time_s"].is_null());
-    assert_eq!(g["total_impulse_n_s"]["n"], 20);
+    assert_eq!(g["slack"]["lower"], 0.0);
+    assert!(g["outputs"]["retrieval_time_s"].is_null());
+    assert_eq!(g["outputs"]["total_impulse_n_s"]["n"], 20);
     let text_out = run_ok(&["study", "summarize", s(&out)]);
     assert!(
         text_out.contains("P(slack)") && text_out.contains("0 of 20"),

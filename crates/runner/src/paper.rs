@@ -21,9 +21,9 @@ use std::path::{Path, PathBuf};
 use tether_core::{simulate, Outcome, Params, RowKind, RunOptions, Summary, Trajectory};
 
 /// The embedded font (DejaVu Sans, subset to Latin-1, Greek and a few symbols).
-static FONT: &[u8] = include_bytes!("../assets/DejaVuSans-subset.ttf");
+pub(crate) static FONT: &[u8] = include_bytes!("../assets/DejaVuSans-subset.ttf");
 /// Font family name registered with plotters.
-const FAMILY: &str = "sans-serif";
+pub(crate) const FAMILY: &str = "sans-serif";
 
 /// `tether paper` arguments.
 #[derive(Debug, clap::Args)]

@@ -61,12 +61,17 @@
 //! directory (each writes `manifest-shard-I-of-N.json`), or write their own and be merged by
 //! copying the `cases/` files together.
 
+pub mod compare;
 pub mod dataset;
 pub mod design;
 pub mod exec;
+pub mod figures;
+pub mod history;
+pub mod html;
 pub mod rerun;
 pub mod spec;
 pub mod summarize;
+pub mod table;
 
 use crate::InputError;
 use clap::Args;
@@ -86,17 +91,14 @@ pub enum StudyCmd {
         /// Study spec (TOML).
         spec: PathBuf,
     },
-    /// Outcome counts, slack probability (Wilson 95%) and retrieval-time/impulse statistics.
-    Summarize {
-        /// Dataset directory.
-        dir: PathBuf,
-        /// Group by a column (`cell`, a column name or a dotted parameter key); default: by sweep cell.
-        #[arg(long, value_name = "KEY")]
-        by: Option<String>,
-        /// Print JSON.
-        #[arg(long)]
-        json: bool,
-    },
+    /// Probabilities of every outcome (Wilson), means (Student t, optional BCa) and quantiles
+    /// (exact order-statistic intervals) of the outputs, grouped by one or more keys.
+    Summarize(summarize::SummarizeArgs),
+    /// Compare two runs (provenance, bit identity, proportions, distributions): exit 0 no
+    /// regression, 1 regression, 2 bad input.
+    Compare(compare::CompareArgs),
+    /// Write the HTML report with its PNG figures (DIR/report/index.html by default).
+    Report(html::ReportArgs),
     /// Re-run one case of a dataset and show that its row is reproduced bit for bit.
     Rerun {
         /// Dataset directory.
@@ -133,6 +135,10 @@ pub struct RunArgs {
     /// No progress and no summary.
     #[arg(long)]
     pub quiet: bool,
+    /// Nightly layout: run into DIR/<UTC date>, compare with the previous run there, append a
+    /// row to DIR/history.parquet and write the report (exit 1 on a regression).
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["out", "resume", "shard"])]
+    pub history: Option<PathBuf>,
 }
 
 fn load(spec: Option<&std::path::Path>) -> anyhow::Result<Study> {
@@ -155,20 +161,32 @@ pub fn run(cmd: StudyCmd) -> anyhow::Result<()> {
                     .unwrap_or(1),
             };
             let shard = exec::Shard::resolve(a.shard.as_deref(), &|k| std::env::var(k).ok())?;
-            let out = a
-                .out
-                .unwrap_or_else(|| PathBuf::from("runs").join(study.name()));
+            let out = match &a.history {
+                Some(h) => history::new_run_dir(h)?,
+                None => a
+                    .out
+                    .clone()
+                    .unwrap_or_else(|| PathBuf::from("runs").join(study.name())),
+            };
             exec::run_study(
                 &study,
                 &exec::RunConfig {
-                    out,
+                    out: out.clone(),
                     threads,
                     shard,
                     resume: a.resume,
                     force: a.force,
                     quiet: a.quiet,
                 },
-            )
+            )?;
+            if let Some(h) = &a.history {
+                if history::record(h, &out, a.quiet)? {
+                    std::process::exit(1);
+                }
+            } else if shard.is_none() && !a.quiet {
+                html::write_and_announce(&out)?;
+            }
+            Ok(())
         }
         StudyCmd::Check { spec } => {
             let s = Study::from_file(&spec)?;
@@ -214,7 +232,14 @@ pub fn run(cmd: StudyCmd) -> anyhow::Result<()> {
             crate::outln!("  spec sha256 {}", s.hash());
             Ok(())
         }
-        StudyCmd::Summarize { dir, by, json } => summarize::run(&dir, by.as_deref(), json),
+        StudyCmd::Summarize(a) => summarize::run(&a),
+        StudyCmd::Compare(a) => {
+            if compare::run(&a)? {
+                std::process::exit(1);
+            }
+            Ok(())
+        }
+        StudyCmd::Report(a) => html::run(&a),
         StudyCmd::Rerun {
             dir,
             case,

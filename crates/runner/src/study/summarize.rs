@@ -1,166 +1,309 @@
-//! `tether study summarize`: counts by outcome, the slack and completion probabilities with
-//! Wilson 95% score intervals, and mean (normal 95% interval), standard deviation and
-//! p5/p50/p95 (distribution-free order-statistic 95% intervals) of the retrieval time and the
-//! total impulse — over the whole dataset, per sweep cell, or per value of any column.
+//! `tether study summarize`: per group of cases, the probability of every outcome, of not
+//! completing and of a slack event, and the mean, spread and quantiles of chosen outputs —
+//! every number from `tether-stats`, every estimator with its method and population.
 //!
-//! Reads only the columns it needs, part by part. Probabilities are over the rows whose `slack`
-//! is not null (cases that started); the retrieval time exists for completed cases only; the
-//! impulse for every case that started and ended with a finite state.
+//! - Probabilities are over **all cases of the group**; `failed` is an outcome like the others
+//!   (never dropped from a denominator). Interval: Wilson score (95 %), exactly 0 (or 1) at a
+//!   zero (or full) count.
+//! - Means: Student t interval; `--bca` adds the BCa bootstrap interval (2000 resamples,
+//!   seed 1), better for skewed outputs such as the impulse and the times.
+//! - Quantiles p5/p50/p95: type 7 with the exact order-statistic interval, or "not attainable"
+//!   with the least n that would make it so.
+//! - Each output's statistics are over the cases where it has a value; the population is
+//!   named (e.g. "completed cases only" for the retrieval time).
+//!
+//! Groups: `--by` takes several keys (`cell`, a column or a dotted parameter key); `--bins
+//! KEY=N` bins a continuous key into N equal-width bins over its range, `--bins KEY=a,b,c`
+//! at explicit edges. Formats: an aligned table, CSV, JSON (with the run's provenance) and
+//! Markdown; the flat formats are one row per (group, quantity).
 
-use super::dataset::{self, Cell};
-use super::exec::existing_study;
+use super::dataset::Cell;
 use super::spec::column_name;
+use super::table::HEADLINE_OUTPUTS;
+use super::table::{order_outcomes, population, values_where, Provenance, Table, COMPLETED};
 use crate::InputError;
 use anyhow::Result;
 use serde::Serialize;
-use std::collections::BTreeMap;
-use std::path::Path;
+use std::collections::{BTreeMap, BTreeSet};
+use tether_stats::quantiles::QuantileEstimate;
+use tether_stats::Estimate;
 
-/// z of a two-sided 95% interval.
-pub const Z95: f64 = 1.959_963_984_540_054;
+/// Confidence level of every interval the summaries print.
+pub const CONFIDENCE: f64 = 0.95;
+/// The quantiles summarised for each output.
+pub const QUANTILES: [f64; 3] = [0.05, 0.5, 0.95];
+/// BCa resamples and seed (deterministic).
+const BCA_RESAMPLES: usize = 2000;
+const BCA_SEED: u64 = 1;
 
-/// Wilson score interval of k successes in n trials.
-pub fn wilson(k: u64, n: u64, z: f64) -> (f64, f64) {
-    if n == 0 {
-        return (0.0, 1.0);
-    }
-    let (k, n) = (k as f64, n as f64);
-    let p = k / n;
-    let z2 = z * z;
-    let denom = 1.0 + z2 / n;
-    let center = (p + z2 / (2.0 * n)) / denom;
-    let half = z / denom * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
-    ((center - half).max(0.0), (center + half).min(1.0))
-}
-
-/// A proportion with its interval.
+/// A probability over a named population, with its interval and method.
 #[derive(Debug, Clone, Serialize)]
 pub struct Proportion {
-    /// Successes.
+    /// Cases with the event.
     pub count: u64,
-    /// Trials.
-    pub n: u64,
-    /// count / n (null when n = 0).
-    pub p: Option<f64>,
-    /// Wilson 95% interval.
-    pub wilson95: [f64; 2],
+    /// Estimate, interval, n, confidence and method (`wilson`).
+    #[serde(flatten)]
+    pub estimate: Estimate,
+    /// What the denominator is.
+    pub population: String,
 }
 
-fn proportion(k: u64, n: u64) -> Proportion {
-    let (lo, hi) = wilson(k, n, Z95);
-    Proportion {
+/// A proportion of `k` events in `n` cases with its Wilson interval (None when n = 0).
+pub fn proportion(k: u64, n: u64, population: &str) -> Option<Proportion> {
+    let estimate = tether_stats::proportions::wilson(k, n, CONFIDENCE).ok()?;
+    Some(Proportion {
         count: k,
-        n,
-        p: (n > 0).then(|| k as f64 / n as f64),
-        wilson95: [lo, hi],
-    }
+        estimate,
+        population: population.to_string(),
+    })
 }
 
-/// A quantile with its interval.
+/// Statistics of one output over the cases where it has a value.
 #[derive(Debug, Clone, Serialize)]
-pub struct Quantile {
-    /// Estimate (linear interpolation between order statistics, "type 7").
-    pub value: f64,
-    /// Order-statistic 95% interval [x_(l), x_(u)] with l, u = n·q ∓ z·√(n·q·(1−q)).
-    pub ci95: [f64; 2],
-}
-
-/// Statistics of one output.
-#[derive(Debug, Clone, Serialize)]
-pub struct Stats {
+pub struct OutputStats {
+    /// The cases the statistics are over.
+    pub population: String,
     /// Values.
-    pub n: u64,
-    /// Mean.
-    pub mean: f64,
-    /// Normal 95% interval of the mean, mean ± z·s/√n.
-    pub mean_ci95: [f64; 2],
-    /// Sample standard deviation.
-    pub std: f64,
-    /// 5th percentile.
-    pub p5: Quantile,
-    /// Median.
-    pub p50: Quantile,
-    /// 95th percentile.
-    pub p95: Quantile,
+    pub n: usize,
+    /// Mean with the Student t interval (n ≥ 2).
+    pub mean: Option<Estimate>,
+    /// Mean with the BCa bootstrap interval (`--bca`; n ≥ 3, non-constant data).
+    pub mean_bca: Option<Estimate>,
+    /// Sample standard deviation (n − 1).
+    pub std: Option<f64>,
+    /// Smallest value.
+    pub min: f64,
+    /// Largest value.
+    pub max: f64,
+    /// p5, p50, p95 with order-statistic intervals (`interval` null: not attainable at this
+    /// n; `min_n` says which n would do).
+    pub quantiles: Vec<QuantileEstimate>,
 }
 
-fn quantile(sorted: &[f64], q: f64) -> Quantile {
-    let n = sorted.len();
-    let h = (n - 1) as f64 * q;
-    let (i, f) = (h.floor() as usize, h - h.floor());
-    let value = if i + 1 < n {
-        sorted[i] + f * (sorted[i + 1] - sorted[i])
-    } else {
-        sorted[n - 1]
-    };
-    let nf = n as f64;
-    let s = Z95 * (nf * q * (1.0 - q)).sqrt();
-    let lo = ((nf * q - s).floor() as i64).clamp(1, n as i64) as usize;
-    let hi = ((nf * q + s).ceil() as i64 + 1).clamp(1, n as i64) as usize;
-    Quantile {
-        value,
-        ci95: [sorted[lo - 1], sorted[hi - 1]],
-    }
-}
-
-/// Statistics of the values (None when empty).
-pub fn stats(values: &mut [f64]) -> Option<Stats> {
+/// Statistics of the values (None when there are none).
+pub fn output_stats(values: &[f64], population: String, bca: bool) -> Option<OutputStats> {
     if values.is_empty() {
         return None;
     }
-    values.sort_by(f64::total_cmp);
-    let n = values.len() as f64;
-    let mean = values.iter().sum::<f64>() / n;
-    let var = if values.len() > 1 {
-        values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1.0)
-    } else {
-        0.0
-    };
-    let std = var.sqrt();
-    let half = Z95 * std / n.sqrt();
-    Some(Stats {
-        n: values.len() as u64,
-        mean,
-        mean_ci95: [mean - half, mean + half],
-        std,
-        p5: quantile(values, 0.05),
-        p50: quantile(values, 0.5),
-        p95: quantile(values, 0.95),
+    let (_, var) = tether_stats::means::mean_variance(values);
+    Some(OutputStats {
+        population,
+        n: values.len(),
+        mean: tether_stats::means::student_t(values, CONFIDENCE).ok(),
+        mean_bca: bca
+            .then(|| {
+                tether_stats::means::bca_mean(values, CONFIDENCE, BCA_RESAMPLES, BCA_SEED).ok()
+            })
+            .flatten(),
+        std: (values.len() > 1).then(|| var.sqrt()),
+        min: values.iter().copied().fold(f64::INFINITY, f64::min),
+        max: values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        quantiles: QUANTILES
+            .iter()
+            .filter_map(|&p| tether_stats::quantiles::quantile_interval(values, p, CONFIDENCE).ok())
+            .collect(),
     })
 }
 
 /// Summary of one group.
 #[derive(Debug, Clone, Serialize)]
 pub struct GroupSummary {
-    /// Grouping column values (empty: the whole dataset).
+    /// Grouping keys and their values (bins as `[lo, hi)` labels; empty: the whole dataset).
     pub group: BTreeMap<String, serde_json::Value>,
-    /// Rows.
+    /// Cases in the group.
     pub cases: u64,
-    /// Rows by outcome.
+    /// Cases by outcome.
     pub outcomes: BTreeMap<String, u64>,
-    /// Slack probability.
-    pub slack: Proportion,
-    /// Completion probability.
-    pub completed: Proportion,
-    /// Retrieval time of completed cases [s].
-    pub retrieval_time_s: Option<Stats>,
-    /// Total impulse [N·s].
-    pub total_impulse_n_s: Option<Stats>,
+    /// P(outcome) for every outcome of the dataset, over all cases of the group.
+    pub probabilities: BTreeMap<String, Proportion>,
+    /// P(not completed): every outcome but `completed`, `failed` included.
+    pub not_completed: Option<Proportion>,
+    /// P(slack event) over all cases of the group.
+    pub slack: Option<Proportion>,
+    /// Statistics of each summarised output.
+    pub outputs: BTreeMap<String, OutputStats>,
 }
 
-#[derive(Default)]
-struct Acc {
-    label: BTreeMap<String, serde_json::Value>,
-    n: u64,
-    outcomes: BTreeMap<String, u64>,
-    started: u64,
-    slack: u64,
-    completed: u64,
-    rt: Vec<f64>,
-    imp: Vec<f64>,
+/// Population label of the probabilities.
+pub const ALL_CASES: &str = "all cases of the group (failed counted as an outcome)";
+const SLACK_POPULATION: &str =
+    "all cases of the group (failed cases, which have no slack record, count as no slack)";
+
+/// How to summarise: groups, bins, outputs, BCa.
+#[derive(Debug, Clone, Default)]
+pub struct Options {
+    /// Grouping columns (already resolved to column names).
+    pub by: Vec<String>,
+    /// Binning of some of the grouping columns.
+    pub bins: BTreeMap<String, Bins>,
+    /// Outputs to summarise.
+    pub outputs: Vec<String>,
+    /// Add BCa intervals of the means.
+    pub bca: bool,
 }
 
-fn json(c: &Cell) -> serde_json::Value {
+/// Binning of a continuous key.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Bins {
+    /// N equal-width bins over the observed range.
+    Count(usize),
+    /// Explicit increasing edges (values outside go to the first/last bin's outside labels).
+    Edges(Vec<f64>),
+}
+
+/// Summarises the rows `rows` of the table (one group).
+pub fn summarize_rows(
+    t: &Table,
+    rows: &[usize],
+    outputs: &[String],
+    bca: bool,
+) -> Result<GroupSummary> {
+    let all_outcomes = t.outcomes();
+    let outcome = t.outcome_of_rows();
+    let n = rows.len() as u64;
+    let mut counts: BTreeMap<String, u64> = all_outcomes.iter().map(|o| (o.clone(), 0)).collect();
+    for &r in rows {
+        *counts.entry(outcome[r].clone()).or_insert(0) += 1;
+    }
+    let probabilities = counts
+        .iter()
+        .filter_map(|(o, &k)| Some((o.clone(), proportion(k, n, ALL_CASES)?)))
+        .collect();
+    let not_completed = proportion(
+        n - counts.get(COMPLETED).copied().unwrap_or(0),
+        n,
+        ALL_CASES,
+    );
+    let slack = t.column("slack").and_then(|c| {
+        let k = rows.iter().filter(|&&r| c[r] == Cell::B(true)).count() as u64;
+        proportion(k, n, SLACK_POPULATION)
+    });
+    let in_group: BTreeSet<usize> = rows.iter().copied().collect();
+    let group_outcomes: Vec<String> = rows.iter().map(|&r| outcome[r].clone()).collect();
+    let mut stats = BTreeMap::new();
+    for name in outputs {
+        let col = t.reals(name);
+        let sub: Vec<Option<f64>> = rows.iter().map(|&r| col[r]).collect();
+        let values = values_where(&col, |i| in_group.contains(&i));
+        let pop = population(&group_outcomes, &sub, &all_outcomes);
+        if let Some(s) = output_stats(&values, pop, bca) {
+            stats.insert(name.clone(), s);
+        }
+    }
+    Ok(GroupSummary {
+        group: BTreeMap::new(),
+        cases: n,
+        outcomes: counts,
+        probabilities,
+        not_completed,
+        slack,
+        outputs: stats,
+    })
+}
+
+/// Edges of a binned key over its values.
+fn edges_of(bins: &Bins, values: &[f64], key: &str) -> Result<Vec<f64>> {
+    match bins {
+        Bins::Edges(e) => Ok(e.clone()),
+        Bins::Count(n) => {
+            let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            if !(lo.is_finite() && hi.is_finite()) {
+                return Err(
+                    InputError(format!("--bins {key}: the column has no numeric values")).into(),
+                );
+            }
+            let w = if hi > lo { (hi - lo) / *n as f64 } else { 1.0 };
+            Ok((0..=*n)
+                .map(|i| {
+                    if i == *n {
+                        hi.max(lo + w)
+                    } else {
+                        lo + w * i as f64
+                    }
+                })
+                .collect())
+        }
+    }
+}
+
+/// Bin index of `v` (0 = below the first edge, edges.len() = above the last; the last bin is
+/// closed on the right) and its label.
+fn bin_of(v: f64, edges: &[f64]) -> (usize, String) {
+    let last = edges.len() - 1;
+    if v < edges[0] {
+        return (0, format!("< {}", edges[0]));
+    }
+    if v > edges[last] {
+        return (edges.len(), format!("> {}", edges[last]));
+    }
+    let i = edges[1..].iter().position(|&e| v < e).unwrap_or(last - 1);
+    let close = if i + 1 == last { "]" } else { ")" };
+    (i + 1, format!("[{}, {}{close}", edges[i], edges[i + 1]))
+}
+
+/// Group value of one key for every row: (sort key, JSON label).
+fn key_values(t: &Table, key: &str, bins: Option<&Bins>) -> Result<Vec<(Cell, serde_json::Value)>> {
+    let col = t.column(key).ok_or_else(|| {
+        InputError(format!(
+            "--by `{key}`: no such column; columns: {}",
+            t.names.join(", ")
+        ))
+    })?;
+    match bins {
+        None => Ok(col.iter().map(|c| (c.clone(), cell_json(c))).collect()),
+        Some(b) => {
+            let reals: Vec<f64> = col.iter().filter_map(Cell::as_f64).collect();
+            let edges = edges_of(b, &reals, key)?;
+            Ok(col
+                .iter()
+                .map(|c| match c.as_f64() {
+                    Some(v) => {
+                        let (i, label) = bin_of(v, &edges);
+                        (Cell::U(i as u64), label.into())
+                    }
+                    None => (Cell::Null, serde_json::Value::Null),
+                })
+                .collect())
+        }
+    }
+}
+
+/// Summaries of every group of the table.
+pub fn summarize(t: &Table, o: &Options) -> Result<Vec<GroupSummary>> {
+    for k in o.bins.keys() {
+        if !o.by.contains(k) {
+            return Err(
+                InputError(format!("--bins {k}: the key is not among the --by keys")).into(),
+            );
+        }
+    }
+    let keys: Vec<Vec<(Cell, serde_json::Value)>> =
+        o.by.iter()
+            .map(|k| key_values(t, k, o.bins.get(k)))
+            .collect::<Result<_>>()?;
+    let mut groups: BTreeMap<Vec<Cell>, Vec<usize>> = BTreeMap::new();
+    for r in 0..t.len() {
+        groups
+            .entry(keys.iter().map(|k| k[r].0.clone()).collect())
+            .or_default()
+            .push(r);
+    }
+    groups
+        .into_values()
+        .map(|rows| {
+            let mut g = summarize_rows(t, &rows, &o.outputs, o.bca)?;
+            g.group =
+                o.by.iter()
+                    .zip(&keys)
+                    .map(|(k, v)| (k.clone(), v[rows[0]].1.clone()))
+                    .collect();
+            Ok(g)
+        })
+        .collect()
+}
+
+fn cell_json(c: &Cell) -> serde_json::Value {
     match c {
         Cell::Null => serde_json::Value::Null,
         Cell::U(v) => (*v).into(),
@@ -173,177 +316,415 @@ fn json(c: &Cell) -> serde_json::Value {
     }
 }
 
-/// Summarizes the dataset in `dir`, grouped by the columns `by` (empty: no grouping).
-pub fn summarize_dir(dir: &Path, by: &[String]) -> Result<Vec<GroupSummary>> {
-    let parts = dataset::list_parts(&dir.join("cases"))?;
-    if parts.is_empty() {
-        return Err(InputError(format!(
-            "{}: no cases/part-*.parquet: not a study dataset (or nothing finished yet)",
-            dir.display()
-        ))
-        .into());
+/// Output format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// Aligned text.
+    Table,
+    /// Comma-separated, one row per group and quantity.
+    Csv,
+    /// Structured, with provenance.
+    Json,
+    /// A Markdown table.
+    Markdown,
+}
+
+/// One printed line of the flat formats.
+struct FlatRow {
+    group: String,
+    quantity: String,
+    estimate: String,
+    lower: String,
+    upper: String,
+    n: String,
+    method: String,
+    population: String,
+}
+
+fn g6(x: f64) -> String {
+    if x == 0.0 {
+        "0".into()
+    } else if (1e-3..1e6).contains(&x.abs()) {
+        format!("{:.6}", x)
+            .trim_end_matches('0')
+            .trim_end_matches('.')
+            .to_string()
+    } else {
+        format!("{x:.5e}")
     }
-    let schema_names: Vec<String> = match dataset::read_file(&parts[0].1, None)?.first() {
-        Some(b) => b
-            .schema()
-            .fields()
-            .iter()
-            .map(|f| f.name().clone())
-            .collect(),
-        None => Vec::new(),
+}
+
+fn prop_row(group: &str, name: &str, p: &Proportion) -> FlatRow {
+    FlatRow {
+        group: group.into(),
+        quantity: name.into(),
+        estimate: format!(
+            "{} of {} = {:.4}",
+            p.count, p.estimate.n, p.estimate.estimate
+        ),
+        lower: g6(p.estimate.lower),
+        upper: g6(p.estimate.upper),
+        n: p.estimate.n.to_string(),
+        method: p.estimate.method.into(),
+        population: p.population.clone(),
+    }
+}
+
+fn est_row(group: &str, name: &str, e: &Estimate, pop: &str) -> FlatRow {
+    FlatRow {
+        group: group.into(),
+        quantity: name.into(),
+        estimate: g6(e.estimate),
+        lower: g6(e.lower),
+        upper: g6(e.upper),
+        n: e.n.to_string(),
+        method: e.method.into(),
+        population: pop.into(),
+    }
+}
+
+fn quantile_row(group: &str, name: &str, q: &QuantileEstimate, pop: &str) -> FlatRow {
+    let (lower, upper, method) = match &q.interval {
+        Some(i) => (g6(i.lower), g6(i.upper), q.method.to_string()),
+        None => (
+            String::new(),
+            String::new(),
+            format!("{} (not attainable: needs n >= {})", q.method, q.min_n),
+        ),
     };
-    for b in by {
-        if !schema_names.contains(b) {
+    FlatRow {
+        group: group.into(),
+        quantity: format!("{name} p{}", (q.p * 100.0).round()),
+        estimate: g6(q.estimate),
+        lower,
+        upper,
+        n: q.n.to_string(),
+        method,
+        population: pop.into(),
+    }
+}
+
+fn flat_rows(groups: &[GroupSummary]) -> Vec<FlatRow> {
+    let mut out = Vec::new();
+    for g in groups {
+        let label = if g.group.is_empty() {
+            "all".to_string()
+        } else {
+            g.group
+                .iter()
+                .map(|(k, v)| format!("{k}={v}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        for (o, p) in &g.probabilities {
+            out.push(prop_row(&label, &format!("P({o})"), p));
+        }
+        if let Some(p) = &g.not_completed {
+            out.push(prop_row(&label, "P(not completed)", p));
+        }
+        if let Some(p) = &g.slack {
+            out.push(prop_row(&label, "P(slack)", p));
+        }
+        for (name, s) in &g.outputs {
+            if let Some(m) = &s.mean {
+                out.push(est_row(&label, &format!("{name} mean"), m, &s.population));
+            }
+            if let Some(m) = &s.mean_bca {
+                out.push(est_row(&label, &format!("{name} mean"), m, &s.population));
+            }
+            for q in &s.quantiles {
+                out.push(quantile_row(&label, name, q, &s.population));
+            }
+        }
+    }
+    out
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+const HEADER: [&str; 8] = [
+    "group",
+    "quantity",
+    "estimate",
+    "lower95",
+    "upper95",
+    "n",
+    "method",
+    "population",
+];
+
+fn fields(r: &FlatRow) -> [&str; 8] {
+    [
+        &r.group,
+        &r.quantity,
+        &r.estimate,
+        &r.lower,
+        &r.upper,
+        &r.n,
+        &r.method,
+        &r.population,
+    ]
+}
+
+/// Renders the groups as CSV.
+pub fn to_csv(groups: &[GroupSummary]) -> String {
+    let mut s = HEADER.join(",") + "\n";
+    for r in flat_rows(groups) {
+        s += &(fields(&r).map(csv_field).join(",") + "\n");
+    }
+    s
+}
+
+/// Renders the groups as a Markdown table.
+pub fn to_markdown(groups: &[GroupSummary]) -> String {
+    let mut s = format!(
+        "| {} |\n|{}\n",
+        HEADER.join(" | "),
+        "---|".repeat(HEADER.len())
+    );
+    for r in flat_rows(groups) {
+        s += &format!(
+            "| {} |\n",
+            fields(&r).map(|f| f.replace('|', "\\|")).join(" | ")
+        );
+    }
+    s
+}
+
+/// Renders the groups as an HTML table (for the report).
+pub fn to_html(groups: &[GroupSummary]) -> String {
+    let esc = |s: &str| {
+        s.replace('&', "&amp;")
+            .replace('<', "&lt;")
+            .replace('>', "&gt;")
+    };
+    let mut s = String::from("<div class=\"wide\"><table class=\"summary\"><tr>");
+    for h in HEADER {
+        s += &format!("<th>{h}</th>");
+    }
+    s += "</tr>\n";
+    for r in flat_rows(groups) {
+        s += "<tr>";
+        for f in fields(&r) {
+            s += &format!("<td>{}</td>", esc(f));
+        }
+        s += "</tr>\n";
+    }
+    s + "</table></div>\n"
+}
+
+/// Renders the groups as aligned text, one block per group.
+pub fn to_table(groups: &[GroupSummary]) -> String {
+    let rows = flat_rows(groups);
+    let w = |f: fn(&FlatRow) -> &str| rows.iter().map(|r| f(r).chars().count()).max().unwrap_or(0);
+    let (wq, we) = (w(|r| &r.quantity), w(|r| &r.estimate));
+    let mut s = String::new();
+    let mut last = None;
+    for r in &rows {
+        if last != Some(&r.group) {
+            s += &format!("\n[{}]\n", r.group);
+            last = Some(&r.group);
+        }
+        let ci = if r.lower.is_empty() {
+            "not attainable".to_string()
+        } else {
+            format!("[{}, {}]", r.lower, r.upper)
+        };
+        s += &format!(
+            "  {:<wq$}  {:<we$}  95% {:<28} n {:<6} {} — {}\n",
+            r.quantity, r.estimate, ci, r.n, r.method, r.population
+        );
+    }
+    s
+}
+
+/// Parses `--bins KEY=N` or `--bins KEY=e0,e1,…` (key resolved to its column name).
+pub fn parse_bins(spec: &str) -> Result<(String, Bins)> {
+    let bad = |why: &str| {
+        InputError(format!(
+            "--bins {spec}: {why}; expected KEY=N (N ≥ 1 bins) or KEY=e0,e1,... (increasing edges)"
+        ))
+    };
+    let (key, val) = spec.split_once('=').ok_or_else(|| bad("no `=`"))?;
+    let key = resolve_key(key.trim());
+    if !val.contains(',') {
+        let n: usize = val.trim().parse().map_err(|_| bad("not a bin count"))?;
+        if n == 0 || n > 10_000 {
+            return Err(bad("bin count out of range").into());
+        }
+        return Ok((key, Bins::Count(n)));
+    }
+    let edges: Vec<f64> = val
+        .split(',')
+        .map(|e| e.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| bad("an edge is not a number"))?;
+    if edges.len() < 2
+        || edges.iter().any(|e| !e.is_finite())
+        || edges.windows(2).any(|w| w[0] >= w[1])
+    {
+        return Err(bad("edges must be at least two finite, strictly increasing numbers").into());
+    }
+    Ok((key, Bins::Edges(edges)))
+}
+
+/// A `--by` key as a column name: dotted parameter keys become `a__b`.
+pub fn resolve_key(k: &str) -> String {
+    if k.contains('.') {
+        column_name(k)
+    } else {
+        k.to_string()
+    }
+}
+
+/// The `--by` keys as column names: `cell` expands to `cell_id` and the sweep axes; none
+/// given: by cell when the study has several, else no grouping.
+fn resolve_by(t: &Table, by: &[String]) -> Vec<String> {
+    let cell_keys = || -> Vec<String> {
+        let mut v = vec!["cell_id".to_string()];
+        if let Some(s) = &t.study {
+            v.extend(s.axes().iter().map(|a| column_name(&a.0)));
+        }
+        v
+    };
+    if by.is_empty() {
+        return match &t.study {
+            Some(s) if s.cells() > 1 => cell_keys(),
+            _ => Vec::new(),
+        };
+    }
+    let mut out = Vec::new();
+    for k in by.iter().flat_map(|k| k.split(',')).map(str::trim) {
+        if k == "cell" || k == "cell_id" {
+            out.extend(cell_keys());
+        } else {
+            out.push(resolve_key(k));
+        }
+    }
+    out.dedup();
+    out
+}
+
+/// Outputs to summarise: `all`, named ones, or (none given) the headline outputs present.
+fn resolve_outputs(t: &Table, names: &[String]) -> Result<Vec<String>> {
+    let present = t.outputs();
+    if names.iter().any(|n| n == "all") {
+        return Ok(present);
+    }
+    if names.is_empty() {
+        return Ok(HEADLINE_OUTPUTS
+            .iter()
+            .map(|s| s.to_string())
+            .filter(|s| present.contains(s))
+            .collect());
+    }
+    for n in names {
+        if !present.contains(n) {
             return Err(InputError(format!(
-                "--by `{b}`: no such column; columns: {}",
-                schema_names.join(", ")
+                "--output `{n}`: not a real-valued output column; outputs: {}",
+                present.join(", ")
             ))
             .into());
         }
     }
-    let fixed = ["outcome", "slack", "retrieval_time_s", "total_impulse_n_s"];
-    let mut cols: Vec<&str> = fixed.to_vec();
-    cols.extend(by.iter().map(|s| s.as_str()));
-    let mut groups: BTreeMap<Vec<Cell>, Acc> = BTreeMap::new();
-    for (_, path) in &parts {
-        for b in dataset::read_file(path, Some(&cols))? {
-            let schema = b.schema();
-            let idx = |name: &str| schema.index_of(name).ok();
-            let (io, is, ir, ii) = (
-                idx("outcome"),
-                idx("slack"),
-                idx("retrieval_time_s"),
-                idx("total_impulse_n_s"),
-            );
-            let ib: Vec<Option<usize>> = by.iter().map(|n| idx(n)).collect();
-            for r in 0..b.num_rows() {
-                let get = |i: Option<usize>| {
-                    i.map(|i| dataset::cell(b.column(i).as_ref(), r))
-                        .unwrap_or(Cell::Null)
-                };
-                let key: Vec<Cell> = ib.iter().map(|i| get(*i)).collect();
-                let acc = groups.entry(key.clone()).or_default();
-                if acc.n == 0 {
-                    acc.label = by.iter().cloned().zip(key.iter().map(json)).collect();
-                }
-                acc.n += 1;
-                let outcome = match get(io) {
-                    Cell::S(s) => s,
-                    other => other.to_string(),
-                };
-                if outcome == "completed" {
-                    acc.completed += 1;
-                }
-                *acc.outcomes.entry(outcome).or_insert(0) += 1;
-                if let Cell::B(s) = get(is) {
-                    acc.started += 1;
-                    acc.slack += u64::from(s);
-                }
-                if let Some(v) = get(ir).as_f64() {
-                    acc.rt.push(v);
-                }
-                if let Some(v) = get(ii).as_f64() {
-                    acc.imp.push(v);
-                }
-            }
-        }
-    }
-    Ok(groups
-        .into_values()
-        .map(|mut a| GroupSummary {
-            group: a.label,
-            cases: a.n,
-            outcomes: a.outcomes,
-            slack: proportion(a.slack, a.started),
-            completed: proportion(a.completed, a.started),
-            retrieval_time_s: stats(&mut a.rt),
-            total_impulse_n_s: stats(&mut a.imp),
-        })
-        .collect())
+    Ok(names.to_vec())
 }
 
-fn fmt_stats(name: &str, s: &Option<Stats>) -> String {
-    match s {
-        None => format!("  {name:<18} -\n"),
-        Some(s) => format!(
-            "  {name:<18} n {}, mean {:.6e} [{:.6e}, {:.6e}], std {:.4e}\n  {:<18} p5 {:.6e} [{:.6e}, {:.6e}], p50 {:.6e} [{:.6e}, {:.6e}], p95 {:.6e} [{:.6e}, {:.6e}]\n",
-            s.n, s.mean, s.mean_ci95[0], s.mean_ci95[1], s.std, "", s.p5.value, s.p5.ci95[0], s.p5.ci95[1], s.p50.value, s.p50.ci95[0], s.p50.ci95[1], s.p95.value, s.p95.ci95[0], s.p95.ci95[1]
-        ),
-    }
+/// `tether study summarize` arguments.
+#[derive(Debug, clap::Args)]
+pub struct SummarizeArgs {
+    /// Dataset directory.
+    pub dir: std::path::PathBuf,
+    /// Group by columns (`cell`, a column name or a dotted parameter key); repeat or separate
+    /// with commas for several keys. Default: by sweep cell.
+    #[arg(long, value_name = "KEY")]
+    pub by: Vec<String>,
+    /// Bin a continuous --by key: `KEY=N` equal-width bins or `KEY=e0,e1,...` edges (repeatable).
+    #[arg(long, value_name = "KEY=N|EDGES")]
+    pub bins: Vec<String>,
+    /// Output column to summarise (repeatable; `all` for every real-valued output); default
+    /// the retrieval time and the total impulse.
+    #[arg(long = "output", value_name = "COLUMN")]
+    pub outputs: Vec<String>,
+    /// Also give BCa bootstrap intervals of the means (for skewed outputs).
+    #[arg(long)]
+    pub bca: bool,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: Format,
+    /// Same as `--format json`.
+    #[arg(long)]
+    pub json: bool,
 }
 
-fn fmt_prop(name: &str, p: &Proportion) -> String {
-    match p.p {
-        None => format!("  {name:<18} -\n"),
-        Some(v) => format!(
-            "  {name:<18} {} of {} = {v:.4} (Wilson 95% [{:.4}, {:.4}])\n",
-            p.count, p.n, p.wilson95[0], p.wilson95[1]
-        ),
-    }
+/// The JSON document: provenance, grouping and the groups.
+pub fn json_document(p: &Provenance, by: &[String], groups: &[GroupSummary]) -> serde_json::Value {
+    serde_json::json!({
+        "dataset": p.dataset,
+        "study": p.study,
+        "provenance": p,
+        "confidence": CONFIDENCE,
+        "by": by,
+        "groups": groups,
+    })
 }
 
-/// `tether study summarize DIR [--by KEY] [--json]`.
-pub fn run(dir: &Path, by: Option<&str>, as_json: bool) -> Result<()> {
-    let study = existing_study(dir).ok().flatten();
-    let by: Vec<String> = match by {
-        Some("cell") | Some("cell_id") => {
-            let mut v = vec!["cell_id".to_string()];
-            if let Some(s) = &study {
-                v.extend(s.axes().iter().map(|a| column_name(&a.0)));
-            }
-            v
-        }
-        Some(k) => vec![if k.contains('.') {
-            column_name(k)
-        } else {
-            k.to_string()
-        }],
-        None => match &study {
-            Some(s) if s.cells() > 1 => std::iter::once("cell_id".to_string())
-                .chain(s.axes().iter().map(|a| column_name(&a.0)))
-                .collect(),
-            _ => Vec::new(),
-        },
+/// `tether study summarize DIR …`.
+pub fn run(a: &SummarizeArgs) -> Result<()> {
+    let t = Table::load(&a.dir)?;
+    let by = resolve_by(&t, &a.by);
+    let bins = a
+        .bins
+        .iter()
+        .map(|b| parse_bins(b))
+        .collect::<Result<BTreeMap<_, _>>>()?;
+    let opts = Options {
+        by: by.clone(),
+        bins,
+        outputs: resolve_outputs(&t, &a.outputs)?,
+        bca: a.bca,
     };
-    let groups = summarize_dir(dir, &by)?;
-    if as_json {
-        let v = serde_json::json!({
-            "dataset": dir.display().to_string(),
-            "study": study.as_ref().map(|s| s.name().to_string()),
-            "by": by,
-            "groups": groups,
-        });
-        crate::outln!("{}", serde_json::to_string_pretty(&v)?);
-        return Ok(());
-    }
-    let total: u64 = groups.iter().map(|g| g.cases).sum();
-    crate::outln!(
-        "{}: {} cases{}",
-        dir.display(),
-        total,
-        study
-            .as_ref()
-            .map(|s| format!(" of study `{}` ({} expected)", s.name(), s.total()))
-            .unwrap_or_default()
-    );
-    for g in &groups {
-        if !g.group.is_empty() {
-            let label: Vec<String> = g.group.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-            crate::outln!("\n[{}]", label.join(", "));
+    let groups = summarize(&t, &opts)?;
+    let format = if a.json { Format::Json } else { a.format };
+    match format {
+        Format::Json => {
+            crate::outln!(
+                "{}",
+                serde_json::to_string_pretty(&json_document(&t.provenance, &by, &groups))?
+            )
         }
-        let oc: Vec<String> = g.outcomes.iter().map(|(k, v)| format!("{k} {v}")).collect();
-        crate::out!(
-            "  {:<18} {} ({})\n{}{}{}{}",
-            "cases",
-            g.cases,
-            oc.join(", "),
-            fmt_prop("P(slack)", &g.slack),
-            fmt_prop("P(completed)", &g.completed),
-            fmt_stats("retrieval_time_s", &g.retrieval_time_s),
-            fmt_stats("total_impulse_n_s", &g.total_impulse_n_s)
-        );
+        Format::Csv => crate::out!("{}", to_csv(&groups)),
+        Format::Markdown => crate::out!("{}", to_markdown(&groups)),
+        Format::Table => {
+            let p = &t.provenance;
+            crate::outln!(
+                "{}: {} cases of study `{}`{} (design {}, seed {}, spec sha256 {:.12}, {})",
+                a.dir.display(),
+                p.cases_on_disk,
+                p.study,
+                p.cases_total
+                    .map(|n| format!(", {n} expected"))
+                    .unwrap_or_default(),
+                p.design,
+                p.seed,
+                p.spec_sha256,
+                p.engine.join(" | ")
+            );
+            crate::out!("{}", to_table(&groups));
+        }
     }
     Ok(())
+}
+
+/// The distinct outcome names of several tables, `completed` first.
+pub fn outcomes_of(tables: &[&Table]) -> Vec<String> {
+    order_outcomes(tables.iter().flat_map(|t| t.outcomes()).collect())
 }
 
 #[cfg(test)]
@@ -351,24 +732,59 @@ mod tests {
     use super::*;
 
     #[test]
-    fn wilson_known_values() {
-        let (lo, hi) = wilson(10, 100, Z95);
-        assert!(
-            (lo - 0.05523).abs() < 1e-4 && (hi - 0.17437).abs() < 1e-4,
-            "{lo} {hi}"
-        );
-        let (lo, hi) = wilson(0, 20, Z95);
-        assert_eq!(lo, 0.0);
-        assert!((hi - Z95 * Z95 / (20.0 + Z95 * Z95)).abs() < 1e-12);
+    fn bins_parse_and_place_values() {
+        let (k, b) = parse_bins("initial.alpha_rad=3").unwrap();
+        assert_eq!(k, "initial__alpha_rad");
+        assert_eq!(b, Bins::Count(3));
+        let (_, b) = parse_bins("x=0,1,2").unwrap();
+        assert_eq!(b, Bins::Edges(vec![0.0, 1.0, 2.0]));
+        for bad in ["x", "x=0", "x=a", "x=2,1", "x=1,nan"] {
+            assert!(parse_bins(bad).is_err(), "{bad}");
+        }
+        let e = [0.0, 1.0, 2.0];
+        assert_eq!(bin_of(0.5, &e), (1, "[0, 1)".into()));
+        assert_eq!(bin_of(1.0, &e), (2, "[1, 2]".into()));
+        assert_eq!(bin_of(2.0, &e), (2, "[1, 2]".into()));
+        assert_eq!(bin_of(-1.0, &e).0, 0);
+        assert_eq!(bin_of(3.0, &e).0, 3);
+        let edges = edges_of(&Bins::Count(4), &[0.0, 2.0, 4.0], "x").unwrap();
+        assert_eq!(edges, vec![0.0, 1.0, 2.0, 3.0, 4.0]);
     }
 
     #[test]
-    fn quantiles_and_intervals() {
-        let mut v: Vec<f64> = (1..=100).map(f64::from).collect();
-        let s = stats(&mut v).unwrap();
-        assert_eq!(s.mean, 50.5);
-        assert!((s.p50.value - 50.5).abs() < 1e-12);
-        assert!(s.p50.ci95[0] <= 50.5 && s.p50.ci95[1] >= 50.5);
-        assert!(s.p95.ci95[0] <= s.p95.value && s.p95.value <= s.p95.ci95[1]);
+    fn zero_count_has_an_exact_zero_lower_bound() {
+        // Wilson upper bound at k = 0: z²/(n + z²) (Wilson 1927, k = 0 case).
+        let p = proportion(0, 20, ALL_CASES).unwrap();
+        assert_eq!(p.estimate.lower, 0.0);
+        let z: f64 = 1.959_963_984_540_054;
+        assert!((p.estimate.upper - z * z / (20.0 + z * z)).abs() < 1e-12);
+        assert_eq!(proportion(20, 20, ALL_CASES).unwrap().estimate.upper, 1.0);
+        assert!(proportion(0, 0, ALL_CASES).is_none());
+    }
+
+    #[test]
+    fn small_samples_say_the_tail_quantiles_are_not_attainable() {
+        // 1 − 0.95¹⁶ − 0.05¹⁶ = 0.56 < 0.95: p5 and p95 have no 95 % interval at n = 16; the
+        // least n with 1 − 0.95ⁿ − 0.05ⁿ ≥ 0.95 is 59.
+        let v: Vec<f64> = (1..=16).map(f64::from).collect();
+        let s = output_stats(&v, "all cases".into(), false).unwrap();
+        assert!(s.quantiles[0].interval.is_none() && s.quantiles[2].interval.is_none());
+        assert_eq!(s.quantiles[0].min_n, 59);
+        assert!(s.quantiles[1].interval.is_some());
+        assert_eq!(s.mean.unwrap().method, "student_t");
+        let g = GroupSummary {
+            group: BTreeMap::new(),
+            cases: 16,
+            outcomes: BTreeMap::new(),
+            probabilities: BTreeMap::new(),
+            not_completed: None,
+            slack: None,
+            outputs: [("x".to_string(), s)].into_iter().collect(),
+        };
+        let text = to_table(std::slice::from_ref(&g));
+        assert!(text.contains("not attainable"), "{text}");
+        let csv = to_csv(std::slice::from_ref(&g));
+        assert!(csv.contains("needs n >= 59"), "{csv}");
+        assert!(to_markdown(&[g]).starts_with("| group |"));
     }
 }
