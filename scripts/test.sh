@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The project's one test command (README, .ci/run): installs what the tests need and runs every
 # test — the Rust unit, physics, paper and CLI tests, the Python dataset-reader and SciPy-peer
-# tests against the real libraries, and a smoke run of the benches so they cannot rot.
+# tests against the real libraries, the study report in headless Chromium, and a smoke run of
+# the benches so they cannot rot.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -15,6 +16,14 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check --upgrade pip
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
+
+echo "== headless Chromium for the report's browser test (tests/python/test_report.py)"
+if ! command -v chromium >/dev/null 2>&1; then
+  sudo=""
+  if [ "$(id -u)" -ne 0 ]; then sudo="sudo -n"; fi
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends chromium chromium-driver
+fi
 
 echo "== pytest"
 cargo build --profile ci -p tether-runner
