@@ -18,7 +18,7 @@
 //! no regression, 1: regression, 2: bad input.
 
 use super::summarize::{proportion, Proportion};
-use super::table::{values_where, Provenance, Table, COMPLETED};
+use super::table::{population, values_where, Provenance, Table, COMPLETED};
 use crate::InputError;
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
@@ -160,6 +160,10 @@ pub struct ProportionChange {
 pub struct OutputChange {
     /// Column.
     pub output: String,
+    /// The cases the baseline statistics are over.
+    pub population_baseline: String,
+    /// The cases the candidate statistics are over.
+    pub population_candidate: String,
     /// Baseline cases with a value.
     pub n_baseline: usize,
     /// Candidate cases with a value.
@@ -384,6 +388,8 @@ fn output_change(name: &str, x: &[f64], y: &[f64], tol: &Tolerances) -> OutputCh
     }
     OutputChange {
         output: name.to_string(),
+        population_baseline: String::new(),
+        population_candidate: String::new(),
         n_baseline: x.len(),
         n_candidate: y.len(),
         mean_baseline: mb,
@@ -402,6 +408,7 @@ fn output_change(name: &str, x: &[f64], y: &[f64], tol: &Tolerances) -> OutputCh
 }
 
 fn output_changes(a: &Table, b: &Table, tol: &Tolerances) -> Vec<OutputChange> {
+    let all = super::summarize::outcomes_of(&[a, b]);
     let names: Vec<String> = a
         .outputs()
         .into_iter()
@@ -410,9 +417,12 @@ fn output_changes(a: &Table, b: &Table, tol: &Tolerances) -> Vec<OutputChange> {
     let mut out: Vec<OutputChange> = names
         .iter()
         .map(|n| {
-            let x = values_where(&a.reals(n), |_| true);
-            let y = values_where(&b.reals(n), |_| true);
-            output_change(n, &x, &y, tol)
+            let (ca, cb) = (a.reals(n), b.reals(n));
+            let (x, y) = (values_where(&ca, |_| true), values_where(&cb, |_| true));
+            let mut c = output_change(n, &x, &y, tol);
+            c.population_baseline = population(&a.outcome_of_rows(), &ca, &all);
+            c.population_candidate = population(&b.outcome_of_rows(), &cb, &all);
+            c
         })
         .collect();
     let tested: Vec<usize> = (0..out.len()).filter(|&i| out[i].ks.is_some()).collect();

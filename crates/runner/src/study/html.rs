@@ -262,9 +262,8 @@ fn sensitivity_section(t: &Table, out: &Path, outcomes: &[String]) -> Result<Str
     });
     let o = t.outcome_of_rows();
     let idx = |name: &str| outcomes.iter().position(|x| x == name).unwrap_or(0);
-    let panels: Vec<Scatter> = strongest
+    let panels: Vec<Scatter> = distinct_pairs(&strongest, 4)
         .iter()
-        .take(4)
         .map(|p| {
             let ((xl, xs), (yl, ys)) = (axis(&p.input), axis(&p.output));
             let (x, y) = (t.reals(&p.input), t.reals(&p.output));
@@ -274,7 +273,7 @@ fn sensitivity_section(t: &Table, out: &Path, outcomes: &[String]) -> Result<Str
             Scatter {
                 x_label: xl,
                 y_label: yl,
-                title: format!("ρ = {:+.3}", p.rho.coefficient.estimate),
+                title: format!("Spearman ρ = {:+.3}", p.rho.coefficient.estimate),
                 points,
             }
         })
@@ -289,6 +288,28 @@ fn sensitivity_section(t: &Table, out: &Path, outcomes: &[String]) -> Result<Str
     figures::scatters(&out.join("scatter.png"), size, title, &panels, &legend)?;
     html += &img("scatter.png", size, title);
     Ok(html)
+}
+
+/// Up to `k` of the pairs (sorted strongest first), each with an input and an output not shown
+/// yet — so four panels show four relations, not one input against four similar outputs —
+/// filled up with the next strongest when there are fewer such pairs.
+fn distinct_pairs<'a>(sorted: &[&'a Pair], k: usize) -> Vec<&'a Pair> {
+    let mut picked: Vec<&Pair> = Vec::new();
+    for p in sorted {
+        if picked.len() < k
+            && !picked
+                .iter()
+                .any(|q| q.input == p.input || q.output == p.output)
+        {
+            picked.push(p);
+        }
+    }
+    for p in sorted {
+        if picked.len() < k && !picked.iter().any(|q| std::ptr::eq(*q, *p)) {
+            picked.push(p);
+        }
+    }
+    picked
 }
 
 fn provenance_block(t: &Table) -> String {
