@@ -63,10 +63,18 @@ pub fn previous_run(history: &Path, current: &Path) -> Result<Option<PathBuf>> {
         .with_context(|| format!("{}: cannot list", history.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.is_dir() && p.file_name() != current.file_name())
-        .filter(|p| p.join("cases").is_dir() && p.join("manifest.json").is_file())
+        .filter(|p| p.join("cases").is_dir() && is_complete(&p.join("manifest.json")))
         .collect();
     runs.sort();
     Ok(runs.pop())
+}
+
+/// True when the manifest says the run completed.
+fn is_complete(manifest: &Path) -> bool {
+    std::fs::read_to_string(manifest)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .is_some_and(|v| v["status"] == "complete")
 }
 
 fn prop_cols(name: &str, p: Option<&Proportion>) -> Vec<(String, Option<f64>)> {
