@@ -588,18 +588,17 @@ fn summarize_gives_wilson_interval_of_a_known_count() {
     assert_eq!(g["outcomes"]["timeout"], 20);
     assert_eq!(g["slack"]["count"], 0);
     assert_eq!(g["slack"]["n"], 20);
+    assert_eq!(g["slack"]["method"], "wilson");
     let z: f64 = 1.959963984540054;
-    let hi = g["slack"]["wilson95"][1].as_f64().unwrap();
+    let hi = g["slack"]["upper"].as_f64().unwrap();
     assert!((hi - z * z / (20.0 + z * z)).abs() < 1e-12, "{hi}");
+    assert_eq!(g["slack"]["lower"], 0.0);
     // Retrieval time and impulse are over completed cases: none here.
-    assert!(g["retrieval_time_s"].is_null());
-    assert!(g["total_impulse_n_s"].is_null());
-    assert_eq!(g["slack"]["over"], "all 20 started cases");
+    assert!(g["outputs"]["retrieval_time_s"].is_null());
+    assert!(g["outputs"]["total_impulse_n_s"].is_null());
     let text_out = run_ok(&["study", "summarize", s(&out)]);
     assert!(
-        text_out.contains("P(slack)")
-            && text_out.contains("0 of 20")
-            && text_out.contains("over all 20 started cases"),
+        text_out.contains("P(slack)") && text_out.contains("0 of 20"),
         "{text_out}"
     );
     // A dataset with completed cases labels its statistics with their population.
@@ -615,10 +614,14 @@ fn summarize_gives_wilson_interval_of_a_known_count() {
     let g = &v["groups"][0];
     let completed = g["outcomes"]["completed"].as_u64().unwrap();
     assert!(completed > 0);
-    assert_eq!(g["total_impulse_n_s"]["n"], completed);
-    assert_eq!(
-        g["total_impulse_n_s"]["over"],
-        format!("{completed} completed cases")
+    let impulse = &g["outputs"]["total_impulse_n_s"];
+    assert_eq!(impulse["mean"]["n"], completed, "{impulse}");
+    assert!(
+        impulse["population"]
+            .as_str()
+            .unwrap()
+            .starts_with("completed cases only"),
+        "{impulse}"
     );
     // Grouped by a column and by sweep cell.
     let by = run_ok(&[

@@ -36,6 +36,11 @@ pub struct InputError(pub String);
 #[error("{0}")]
 pub struct Incomplete(pub String);
 
+/// A comparison found a regression (exit code 1, after the comparison was printed).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Regression(pub String);
+
 /// Exit code for an error: 2 for bad input (parameters, study specs, usage, unusable paths,
 /// inconsistent datasets), 3 for an incomplete dataset, 1 for runtime faults.
 pub fn exit_code(err: &anyhow::Error) -> i32 {

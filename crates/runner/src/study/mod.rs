@@ -65,12 +65,16 @@
 //! combines datasets of one study written to separate directories. See `docs/cluster.md`.
 
 pub mod claim;
+pub mod compare;
 pub mod dataset;
 pub mod design;
 pub mod envelope;
 pub mod exec;
 pub mod expr;
+pub mod figures;
 pub mod frame;
+pub mod history;
+pub mod html;
 pub mod init;
 pub mod integrity;
 pub mod journal;
@@ -89,9 +93,10 @@ pub mod spec;
 pub mod status;
 pub mod stop;
 pub mod summarize;
+pub mod table;
 pub mod writer;
 
-use crate::InputError;
+use crate::{InputError, Regression};
 use clap::Args;
 use spec::Study;
 use std::path::PathBuf;
@@ -113,20 +118,14 @@ pub enum StudyCmd {
         #[arg(long, value_name = "N", default_value_t = 8)]
         pilot: u64,
     },
-    /// Outcome counts, slack probability (Wilson 95%) and retrieval-time/impulse statistics.
-    Summarize {
-        /// Dataset directory.
-        dir: PathBuf,
-        /// Group by a column (`cell`, a column name or a dotted parameter key); default: by sweep cell.
-        #[arg(long, value_name = "KEY")]
-        by: Option<String>,
-        /// Print JSON.
-        #[arg(long)]
-        json: bool,
-        /// Summarize the finished parts of an incomplete dataset.
-        #[arg(long)]
-        allow_incomplete: bool,
-    },
+    /// Probabilities of every outcome (Wilson), means (Student t, optional BCa) and quantiles
+    /// (exact order-statistic intervals) of the outputs, grouped by one or more keys.
+    Summarize(summarize::SummarizeArgs),
+    /// Compare two runs (provenance, bit identity, proportions, distributions): exit 0 no
+    /// regression, 1 regression, 2 bad input.
+    Compare(compare::CompareArgs),
+    /// Write the HTML report with its PNG figures (DIR/report/index.html by default).
+    Report(html::ReportArgs),
     /// Is the dataset complete? Verifies every part; exit 0 complete, 3 incomplete, 2 inconsistent.
     Status {
         /// Dataset directory.
@@ -192,6 +191,10 @@ pub struct RunArgs {
     /// No progress and no summary.
     #[arg(long)]
     pub quiet: bool,
+    /// Nightly layout: run into DIR/<UTC date>, compare with the previous run there, append a
+    /// row to DIR/history.parquet and write the report (exit 1 on a regression).
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["out", "resume", "shard"])]
+    pub history: Option<PathBuf>,
 }
 
 fn load(spec: Option<&std::path::Path>) -> anyhow::Result<Study> {
@@ -211,39 +214,60 @@ pub fn run(cmd: StudyCmd) -> anyhow::Result<()> {
                 Some(s) => Some(exec::Shard::parse(s, "--shard")?),
                 None => None,
             };
-            let out = a
-                .out
-                .unwrap_or_else(|| PathBuf::from("runs").join(study.name()));
+            let out = match &a.history {
+                Some(h) => history::new_run_dir(h)?,
+                None => a
+                    .out
+                    .clone()
+                    .unwrap_or_else(|| PathBuf::from("runs").join(study.name())),
+            };
             exec::run_study(
                 &study,
                 &exec::RunConfig {
-                    out,
+                    out: out.clone(),
                     threads,
                     shard,
                     resume: a.resume,
                     force: a.force,
                     quiet: a.quiet,
                 },
-            )
+            )?;
+            if let Some(h) = &a.history {
+                if history::record(h, &out, a.quiet)? {
+                    return Err(Regression(format!(
+                        "{}: tonight's run regressed against the previous one (see its compare.json)",
+                        out.display()
+                    ))
+                    .into());
+                }
+            } else if shard.is_none() && !a.quiet {
+                html::write_and_announce(&out)?;
+            }
+            Ok(())
         }
         StudyCmd::Check { spec, pilot } => {
             let s = Study::from_file(&spec)?;
             crate::out!("{}", plan::report(&s, &spec.display().to_string(), pilot)?);
             Ok(())
         }
-        StudyCmd::Summarize {
-            dir,
-            by,
-            json,
-            allow_incomplete,
-        } => {
-            let d = integrity::open_verified(&dir, allow_incomplete)?;
+        StudyCmd::Summarize(a) => {
+            let d = integrity::open_verified(&a.dir, a.allow_incomplete)?;
             warn_incomplete(&d);
-            summarize::run(&dir, by.as_deref(), json)
+            summarize::run(&a)
         }
         StudyCmd::Rank(a) => rank::run(&a),
         StudyCmd::Envelope(a) => envelope::run(&a),
         StudyCmd::Sensitivity(a) => sensitivity::run(&a),
+        StudyCmd::Compare(a) => {
+            if compare::run(&a)? {
+                return Err(Regression(
+                    "the candidate regressed against the baseline (see the table)".into(),
+                )
+                .into());
+            }
+            Ok(())
+        }
+        StudyCmd::Report(a) => html::run(&a),
         StudyCmd::Rerun {
             dir,
             case,
