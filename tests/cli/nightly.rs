@@ -195,7 +195,21 @@ fn nudge(path: &Path, column: &str, row: usize) {
     cols[i] = std::sync::Arc::new(new);
     let nb = RecordBatch::try_new(b.schema(), cols).unwrap();
     let bytes = tether_runner::study::dataset::parquet_bytes(&nb, &kv).unwrap();
-    std::fs::write(path, bytes).unwrap();
+    std::fs::write(path, &bytes).unwrap();
+    // Re-record the part's checksum, as a run of another engine build would have: the dataset
+    // stays consistent, so the comparison (not the integrity check) must find the change.
+    let record = path
+        .parent()
+        .and_then(Path::parent)
+        .unwrap()
+        .join("parts")
+        .join(path.file_name().unwrap())
+        .with_extension("json");
+    let mut r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&record).unwrap()).unwrap();
+    r["cases_sha256"] = tether_runner::study::layout::sha256(&bytes).into();
+    r["cases_bytes"] = (bytes.len() as u64).into();
+    std::fs::write(&record, serde_json::to_string_pretty(&r).unwrap()).unwrap();
 }
 
 #[test]

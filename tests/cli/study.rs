@@ -616,13 +616,12 @@ fn summarize_gives_wilson_interval_of_a_known_count() {
     assert!(completed > 0);
     let impulse = &g["outputs"]["total_impulse_n_s"];
     assert_eq!(impulse["mean"]["n"], completed, "{impulse}");
-    assert!(
-        impulse["population"]
-            .as_str()
-            .unwrap()
-            .starts_with("completed cases only"),
-        "{impulse}"
-    );
+    let population = impulse["population"].as_str().unwrap();
+    if completed < g["cases"].as_u64().unwrap() {
+        assert!(population.starts_with("completed cases only"), "{impulse}");
+    } else {
+        assert_eq!(population, "all cases", "{impulse}");
+    }
     // Grouped by a column and by sweep cell.
     let by = run_ok(&[
         "study",
@@ -855,7 +854,7 @@ sample_interval_s = 30
         "{toml}"
     );
     let by = run_ok(&["study", "summarize", s(&out)]);
-    assert!(by.contains("= -0.35]") || by.contains("= -0.35,"), "{by}");
+    assert!(by.contains("=-0.35]") || by.contains("=-0.35 "), "{by}");
 }
 
 /// The robustness study's outcome counts by retrieval rate, as one line (the header comment of

@@ -680,7 +680,7 @@ pub fn json_document(p: &Provenance, by: &[String], groups: &[GroupSummary]) -> 
 
 /// `tether study summarize DIR …`.
 pub fn run(a: &SummarizeArgs) -> Result<()> {
-    let t = Table::load(&a.dir)?;
+    let t = Table::load_allowing(&a.dir, a.allow_incomplete)?;
     let by = resolve_by(&t, &a.by);
     let bins = a
         .bins

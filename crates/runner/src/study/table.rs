@@ -71,11 +71,17 @@ pub struct Table {
 }
 
 impl Table {
-    /// Loads every case row of the dataset in `dir` (error when there are none).
+    /// Loads every case row of the complete dataset in `dir`.
     pub fn load(dir: &Path) -> Result<Table> {
+        Table::load_allowing(dir, false)
+    }
+
+    /// Loads every case row of the dataset in `dir`; an incomplete one only if
+    /// `allow_incomplete` (its finished parts).
+    pub fn load_allowing(dir: &Path, allow_incomplete: bool) -> Result<Table> {
         // Every reader verifies the dataset first: foreign, duplicate, corrupt or missing parts
         // are refused with a message naming the file.
-        super::integrity::open_verified(dir, false)?;
+        super::integrity::open_verified(dir, allow_incomplete)?;
         let parts = dataset::list_parts(&dir.join("cases"))?;
         if parts.is_empty() {
             return Err(InputError(format!(
