@@ -12,9 +12,12 @@ pub mod ode;
 pub mod outcome;
 pub mod params;
 pub mod simulate;
+pub mod state;
+mod trig;
 
-pub use model::{Latches, Model, Outputs};
+pub use model::{AxialLatch, Latches, Model, Outputs};
 pub use outcome::{outcomes_help, outcomes_markdown, OUTCOMES};
 pub use params::TetherEndAction;
 pub use params::{ParamError, Params, Preset, PRESETS};
 pub use simulate::{run_model, simulate, Event, Outcome, RowKind, RunOptions, Summary, Trajectory};
+pub use state::StateLayout;

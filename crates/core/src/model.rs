@@ -3,20 +3,12 @@
 //! in physical state variables, the tensions at both tether ends, the torque law and the thrust
 //! laws.
 //!
-//! State vector (physical, SI), ν = number of modes:
-//!
-//! | index | symbol | meaning |
-//! |---|---|---|
-//! | 0 | ℓ = rθ | deployed unstretched length [m] |
-//! | 1..=ν | q_i | modal coordinates [m] |
-//! | ν+1, ν+2 | α, β | in-plane and out-of-plane angles [rad] |
-//! | ν+3 | u₁ = ℓ̇ | reel rate [m/s] |
-//! | ν+4..=2ν+3 | u_{1+i} = q̇_i | modal rates [m/s] |
-//! | 2ν+4, 2ν+5 | α̇, β̇ | angle rates [rad/s] |
-//! | 2ν+6..=2ν+8 | J₁, J₂, J_τ | impulse of the in-plane, out-of-plane and axial thrusters [N·s] |
+//! The state vector (physical, SI) is laid out by [`StateLayout`].
 
 use crate::atmosphere::Atmosphere;
 use crate::params::{GravityModel, Params, TensionModel, TensionStation};
+use crate::state::StateLayout;
+use crate::trig::TrigTable;
 
 /// Gauss–Legendre order used along the tether for inverse-square gravity.
 const GL_N: usize = 8;
@@ -32,11 +24,19 @@ pub struct Latches {
     pub inplane: bool,
     /// Out-of-plane side thruster firing.
     pub outofplane: bool,
-    /// Tether-aligned thruster firing and terminal reel-in active, with its start time [s]
-    /// and the deployed length then [m].
-    pub axial: Option<(f64, f64)>,
+    /// Tether-aligned thruster firing and terminal reel-in active since the switch.
+    pub axial: Option<AxialLatch>,
     /// Drum brake holding the reel at the tether end (u₁ ≡ 0, ℓ = L).
     pub brake: bool,
+}
+
+/// When the tether-aligned thruster latched on: the terminal reel-in starts from here.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxialLatch {
+    /// Time of the switch [s].
+    pub since_s: f64,
+    /// Deployed length at the switch [m].
+    pub length_m: f64,
 }
 
 /// Everything the right-hand side knows besides the state: quantities for outputs and events.
@@ -107,6 +107,7 @@ pub struct Model {
     minv: Vec<f64>,
     minv_locked: Vec<f64>,
     atm: Atmosphere,
+    trig: TrigTable,
     /// m + ρL + J/r² [kg].
     m_total: f64,
     ea: f64,
@@ -208,6 +209,7 @@ impl Model {
             minv,
             minv_locked,
             atm: Atmosphere::vallado().with_scale(p.environment.density_scale),
+            trig: TrigTable::new(),
             m_total,
             ea,
             fa,
@@ -216,36 +218,43 @@ impl Model {
         }
     }
 
+    /// Where each quantity sits in the state vector.
+    #[inline(always)]
+    pub fn layout(&self) -> StateLayout {
+        StateLayout::new(self.nu)
+    }
+
     /// Dimension of the state vector, 2ν + 9.
     pub fn dim(&self) -> usize {
-        2 * self.nu + 9
+        self.layout().dim()
     }
 
     /// Index of α in the state vector.
     pub fn i_alpha(&self) -> usize {
-        self.nu + 1
+        self.layout().alpha()
     }
 
     /// Index of β in the state vector.
     pub fn i_beta(&self) -> usize {
-        self.nu + 2
+        self.layout().beta()
     }
 
     /// Index of the reel rate u₁ in the state vector.
     pub fn i_reel_rate(&self) -> usize {
-        self.nu + 3
+        self.layout().reel_rate()
     }
 
     /// Index of the first modal rate q̇₁ in the state vector (the ν rates follow).
     pub fn i_modal_rates(&self) -> usize {
-        self.nu + 4
+        self.layout().modal_rate(0)
     }
 
     /// Stretched distance from the drum exit to the satellite, y(L) = ℓ + Σ qᵢ sin γᵢ [m].
     pub fn satellite_distance_m(&self, y: &[f64]) -> f64 {
-        let mut d = y[0];
+        let sl = self.layout();
+        let mut d = y[sl.length()];
         for i in 0..self.nu {
-            d += y[1 + i] * self.sin1[i];
+            d += y[sl.modal(i)] * self.sin1[i];
         }
         d
     }
@@ -300,7 +309,7 @@ impl Model {
             y[iu + k] += self.minv[k * n] * impulse;
         }
         y[iu] = 0.0;
-        y[0] = self.params.tether.length_m;
+        y[self.layout().length()] = self.params.tether.length_m;
         DrumStop {
             reel_rate_m_per_s: u1,
             effective_mass_kg: 1.0 / m00,
@@ -345,17 +354,18 @@ impl Model {
     pub fn initial_state(&self) -> Vec<f64> {
         let p = &self.params;
         let nu = self.nu;
-        let mut y = vec![0.0; self.dim()];
-        y[0] = p.initial.length_m;
-        y[nu + 1] = p.initial.alpha_rad;
-        y[nu + 2] = p.initial.beta_rad;
-        y[nu + 3] = if p.drum.locked {
+        let sl = self.layout();
+        let mut y = vec![0.0; sl.dim()];
+        y[sl.length()] = p.initial.length_m;
+        y[sl.alpha()] = p.initial.alpha_rad;
+        y[sl.beta()] = p.initial.beta_rad;
+        y[sl.reel_rate()] = if p.drum.locked {
             0.0
         } else {
             p.initial.length_rate_m_per_s
         };
-        y[2 * nu + 4] = p.initial.alpha_rate_rad_per_s;
-        y[2 * nu + 5] = p.initial.beta_rate_rad_per_s;
+        y[sl.alpha_rate()] = p.initial.alpha_rate_rad_per_s;
+        y[sl.beta_rate()] = p.initial.beta_rate_rad_per_s;
         if p.initial.modes == crate::params::InitialModes::Static {
             // Fixed point of K q = F_q(q) with all accelerations and modal rates zero: the
             // modal loads depend on q only through the tiny geometric terms, so it converges
@@ -367,8 +377,8 @@ impl Model {
                 let mut change: f64 = 0.0;
                 for i in 0..nu {
                     let qi: f64 = (0..nu).map(|j| kinv[i * nu + j] * f[j]).sum();
-                    change = change.max((qi - y[1 + i]).abs());
-                    y[1 + i] = qi;
+                    change = change.max((qi - y[sl.modal(i)]).abs());
+                    y[sl.modal(i)] = qi;
                 }
                 if change < 1e-12 {
                     break;
@@ -387,7 +397,7 @@ impl Model {
         // rhs holds the generalized forces including elasticity; add K q back.
         for i in 0..self.nu {
             let kq: f64 = (0..self.nu)
-                .map(|j| self.stiffness[i * self.nu + j] * y[1 + j])
+                .map(|j| self.stiffness[i * self.nu + j] * y[self.layout().modal(j)])
                 .sum();
             f[i] = rhs[i + 1] + kq;
         }
@@ -456,13 +466,14 @@ impl Model {
         let om = self.omega;
         let om2 = om * om;
 
-        let l = y[0];
-        let q: &[f64; N] = y[1..=nu].try_into().expect("state length");
-        let (alpha, beta) = (y[nu + 1], y[nu + 2]);
+        let sl = StateLayout::new(N);
+        let l = y[sl.length()];
+        let q: &[f64; N] = y[sl.modal_coords()].try_into().expect("state length");
+        let (alpha, beta) = (y[sl.alpha()], y[sl.beta()]);
         let locked = p.drum.locked || latches.brake;
-        let u1 = if locked { 0.0 } else { y[nu + 3] };
-        let uq: &[f64; N] = y[nu + 4..2 * nu + 4].try_into().expect("state length");
-        let (ad, bd) = (y[2 * nu + 4], y[2 * nu + 5]);
+        let u1 = if locked { 0.0 } else { y[sl.reel_rate()] };
+        let uq: &[f64; N] = y[sl.modal_rates()].try_into().expect("state length");
+        let (ad, bd) = (y[sl.alpha_rate()], y[sl.beta_rate()]);
 
         // --- Deployed-tether modal integrals over x in [x_e, L], x_e = L - l.
         let xe = len - l;
@@ -473,7 +484,7 @@ impl Model {
         let mut s_int = [0.0; N]; // S_i = ∫ s φ_i dx
         for i in 0..nu {
             let gi = self.ga[i];
-            let (s, c) = self.atm.sin_cos(gi * xe);
+            let (s, c) = self.trig.sin_cos(gi * xe);
             se[i] = s;
             ce[i] = c;
             phi_int[i] = (c - self.cos1a[i]) / gi;
@@ -530,8 +541,8 @@ impl Model {
         }
 
         // --- Angles.
-        let (sa, ca) = self.atm.sin_cos(alpha);
-        let (sb, cb) = self.atm.sin_cos(beta);
+        let (sa, ca) = self.trig.sin_cos(alpha);
+        let (sb, cb) = self.trig.sin_cos(beta);
         let cc = ca * cb;
         let w = ad - om;
         let kin = bd * bd + w * w * cb * cb;
@@ -607,7 +618,7 @@ impl Model {
         let mut aero3_sat = 0.0;
         if p.environment.density_scale > 0.0 {
             let r = self.radius;
-            let swt = self.atm.sin_cos(om * t + p.orbit.phase_rad).0;
+            let swt = self.trig.sin_cos(om * t + p.orbit.phase_rad).0;
             let big_om = p.orbit.earth_rate_rad_per_s;
             let w3 = om * r * sa * cb - big_om * r * sb * swt;
             let vperp2 = (om * r).powi(2) * (1.0 - sa * sa * cb * cb)
@@ -667,7 +678,10 @@ impl Model {
         // --- Torque law (28)-(29); terminal constant-rate reel-in once the axial thruster is on.
         let c = &p.control;
         let (lc, lc_dot) = match latches.axial {
-            Some((t0, l0)) if c.final_reel_rate_m_per_s > 0.0 => (
+            Some(AxialLatch {
+                since_s: t0,
+                length_m: l0,
+            }) if c.final_reel_rate_m_per_s > 0.0 => (
                 l0 - c.final_reel_rate_m_per_s * (t - t0),
                 -c.final_reel_rate_m_per_s,
             ),
@@ -737,19 +751,19 @@ impl Model {
         let bdd = -w * w * sb * cb - 2.0 * (i3 / i2) * bd + q_beta / i2;
 
         // --- Derivatives.
-        dy[0] = u1;
+        dy[sl.length()] = u1;
         for i in 0..nu {
-            dy[1 + i] = uq[i];
-            dy[nu + 4 + i] = acc[i + 1];
+            dy[sl.modal(i)] = uq[i];
+            dy[sl.modal_rate(i)] = acc[i + 1];
         }
-        dy[nu + 1] = ad;
-        dy[nu + 2] = bd;
-        dy[nu + 3] = acc[0];
-        dy[2 * nu + 4] = add;
-        dy[2 * nu + 5] = bdd;
-        dy[2 * nu + 6] = f1.abs();
-        dy[2 * nu + 7] = f2.abs();
-        dy[2 * nu + 8] = tau;
+        dy[sl.alpha()] = ad;
+        dy[sl.beta()] = bd;
+        dy[sl.reel_rate()] = acc[0];
+        dy[sl.alpha_rate()] = add;
+        dy[sl.beta_rate()] = bdd;
+        dy[sl.impulse_inplane()] = f1.abs();
+        dy[sl.impulse_outofplane()] = f2.abs();
+        dy[sl.impulse_axial()] = tau;
 
         // --- Tensions.
         // Momentum balance along b3 of the deployed tether + satellite (material accelerations):
@@ -822,9 +836,10 @@ impl Model {
         let rho = p.tether.linear_density_kg_per_m;
         let len = p.tether.length_m;
         let om = self.omega;
-        let l = y[0];
-        let (alpha, beta) = (y[nu + 1], y[nu + 2]);
-        let (ad, bd) = (y[2 * nu + 4], y[2 * nu + 5]);
+        let sl = self.layout();
+        let l = y[sl.length()];
+        let (alpha, beta) = (y[sl.alpha()], y[sl.beta()]);
+        let (ad, bd) = (y[sl.alpha_rate()], y[sl.beta_rate()]);
         let xe = len - l;
         // Relative velocity in A of particle x: ẏ b3 + y (α̇ cos β b1 − β̇ b2) (drum locked).
         // Quadrature over the deployed tether (the integrand is smooth), plus the satellite and
@@ -866,8 +881,8 @@ impl Model {
                 let mut yd = 0.0;
                 for i in 0..nu {
                     let ph = (self.g[i] * x).sin();
-                    yy += y[1 + i] * ph;
-                    yd += y[nu + 4 + i] * ph;
+                    yy += y[sl.modal(i)] * ph;
+                    yd += y[sl.modal_rate(i)] * ph;
                 }
                 h += rho * wk * point(yy, yd);
             }
@@ -875,8 +890,8 @@ impl Model {
         let mut y_l = l;
         let mut yd_l = 0.0;
         for i in 0..nu {
-            y_l += y[1 + i] * self.sin1[i];
-            yd_l += y[nu + 4 + i] * self.sin1[i];
+            y_l += y[sl.modal(i)] * self.sin1[i];
+            yd_l += y[sl.modal_rate(i)] * self.sin1[i];
         }
         h += m * point(y_l, yd_l);
         // Wound part: kinetic energy of sliding, ½ρ∫₀^{x_e} ẇ² dx; and the strain energy.
@@ -896,8 +911,8 @@ impl Model {
                         (self.g[j] * xe).sin(),
                         (self.g[j] * xe).cos(),
                     );
-                h += 0.5 * rho * wound * y[nu + 4 + i] * y[nu + 4 + j];
-                h += 0.5 * self.stiffness[i * nu + j] * y[1 + i] * y[1 + j];
+                h += 0.5 * rho * wound * y[sl.modal_rate(i)] * y[sl.modal_rate(j)];
+                h += 0.5 * self.stiffness[i * nu + j] * y[sl.modal(i)] * y[sl.modal(j)];
             }
         }
         h

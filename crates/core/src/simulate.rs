@@ -5,10 +5,11 @@
 //! event.
 
 use crate::extremes::Extremes;
-use crate::model::{Latches, Model, Outputs};
+use crate::model::{AxialLatch, Latches, Model, Outputs};
 use crate::ode::{self, AnyStepper, OdeSystem, SplitSystem, Stepper, StepperOptions, Tolerances};
 pub use crate::outcome::Outcome;
 use crate::params::{ParamError, Params, TetherEndAction};
+use crate::state::StateLayout;
 use serde::{Deserialize, Serialize};
 
 /// Summary of one retrieval. Times in s, lengths in m, impulses in N·s, tensions in N.
@@ -182,14 +183,15 @@ impl Trajectory {
 
     fn push(&mut self, kind: RowKind, t: f64, y: &[f64], o: &Outputs) {
         let nu = self.nu;
+        let sl = StateLayout::new(nu);
         let vals = [
             t,
-            y[0],
-            y[nu + 3],
-            y[nu + 1],
-            y[nu + 2],
-            y[2 * nu + 4],
-            y[2 * nu + 5],
+            y[sl.length()],
+            y[sl.reel_rate()],
+            y[sl.alpha()],
+            y[sl.beta()],
+            y[sl.alpha_rate()],
+            y[sl.beta_rate()],
             o.tension_exit_n,
             o.tension_sat_n,
             o.tension_exit_modal_n,
@@ -202,7 +204,7 @@ impl Trajectory {
             o.distance_m,
             o.satellite_altitude_m,
             o.brake_force_n,
-            y[2 * nu + 6] + y[2 * nu + 7] + y[2 * nu + 8],
+            y[sl.impulse_inplane()] + y[sl.impulse_outofplane()] + y[sl.impulse_axial()],
         ];
         for (c, v) in vals.iter().enumerate() {
             self.columns[c].push(*v);
@@ -265,10 +267,10 @@ impl<'a> ScaledSystem<'a> {
     /// Wraps a model.
     pub fn new(model: &'a Model) -> Self {
         let n = model.dim();
-        let nu = model.nu;
+        let sl = model.layout();
         let mut scale = vec![1.0; n];
-        scale[2 * nu + 4] = model.omega;
-        scale[2 * nu + 5] = model.omega;
+        scale[sl.alpha_rate()] = model.omega;
+        scale[sl.beta_rate()] = model.omega;
         let a_lin = linear_matrix(model, &scale);
         ScaledSystem {
             model,
@@ -330,9 +332,9 @@ impl<'a> ScaledSystem<'a> {
     /// exactly), so only they are multiplied.
     #[inline(always)]
     fn scale_in(&mut self, y: &[f64]) {
-        let nu = self.model.nu;
+        let sl = self.model.layout();
         self.yp.copy_from_slice(y);
-        for i in [2 * nu + 4, 2 * nu + 5] {
+        for i in [sl.alpha_rate(), sl.beta_rate()] {
             self.yp[i] = y[i] * self.scale[i];
         }
     }
@@ -369,8 +371,8 @@ impl OdeSystem for ScaledSystem<'_> {
         self.eval(t, y);
         // As in `scale_in`: x / 1 = x exactly, so only the angle rates are divided.
         dydt.copy_from_slice(&self.dyp);
-        let nu = self.model.nu;
-        for i in [2 * nu + 4, 2 * nu + 5] {
+        let sl = self.model.layout();
+        for i in [sl.alpha_rate(), sl.beta_rate()] {
             dydt[i] = self.dyp[i] / self.scale[i];
         }
     }
@@ -385,12 +387,13 @@ impl SplitSystem for ScaledSystem<'_> {
     fn nonlinear(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
         self.rhs(t, y, out);
         let n = y.len();
-        let nu = self.model.nu;
-        // Only the rows of q and of (u₁, q̇) are non-zero in A.
-        for r in (1..=nu).chain(nu + 3..=2 * nu + 3) {
+        let sl = self.model.layout();
+        // Only the rows of q and of (u₁, q̇) are non-zero in A, and only the columns of q and
+        // q̇ (not u₁).
+        for r in sl.modal_coords().chain(sl.axial_rates()) {
             let row = &self.a_lin[r * n..(r + 1) * n];
             let mut v = 0.0;
-            for c in (1..=nu).chain(nu + 4..=2 * nu + 3) {
+            for c in sl.modal_coords().chain(sl.modal_rates()) {
                 v += row[c] * y[c];
             }
             out[r] -= v;
@@ -402,21 +405,21 @@ impl SplitSystem for ScaledSystem<'_> {
 fn linear_matrix(model: &Model, scale: &[f64]) -> Vec<f64> {
     let n = model.dim();
     let nu = model.nu;
+    let sl = model.layout();
     let mut a = vec![0.0; n * n];
     let cratio = model.params.tether.damping_pa_s / model.params.tether.elastic_modulus_pa;
     for i in 0..nu {
-        a[(1 + i) * n + nu + 4 + i] = 1.0;
+        a[sl.modal(i) * n + sl.modal_rate(i)] = 1.0;
     }
     let coefs = model.elastic_accel_coefs();
-    for (k, coef) in coefs.iter().enumerate() {
-        let row = nu + 3 + k;
+    for (row, coef) in sl.axial_rates().zip(coefs.iter()) {
         for j in 0..nu {
             let mut kq = 0.0;
             for (i, c) in coef.iter().enumerate() {
                 kq += c * model.stiffness[i * nu + j];
             }
-            a[row * n + 1 + j] = -kq;
-            a[row * n + nu + 4 + j] = -kq * cratio;
+            a[row * n + sl.modal(j)] = -kq;
+            a[row * n + sl.modal_rate(j)] = -kq * cratio;
         }
     }
     for r in 0..n {
@@ -521,7 +524,7 @@ fn event_values(
         if p.drum.locked {
             off
         } else {
-            y[0] - p.events.completion_length_m
+            y[StateLayout::LENGTH] - p.events.completion_length_m
         },
     );
     set(
@@ -539,7 +542,7 @@ fn event_values(
         if p.drum.locked || latches.brake {
             off
         } else {
-            p.tether.length_m - y[0]
+            p.tether.length_m - y[StateLayout::LENGTH]
         },
     );
     set(
@@ -985,7 +988,7 @@ impl<'m> Driver<'m> {
             Event::Slack => {
                 if self.summary.slack_time_s.is_none() {
                     self.summary.slack_time_s = Some(tr);
-                    self.summary.slack_length_m = Some(self.yp[0]);
+                    self.summary.slack_length_m = Some(self.yp[StateLayout::LENGTH]);
                 }
                 self.slack_seen = true;
                 self.model
@@ -1034,9 +1037,12 @@ impl<'m> Driver<'m> {
                 self.summary.first_fire_outofplane_s = Some(t);
             }
             _ => {
-                self.sys.latches.axial = Some((t, self.yp[0]));
+                self.sys.latches.axial = Some(AxialLatch {
+                    since_s: t,
+                    length_m: self.yp[StateLayout::LENGTH],
+                });
                 self.summary.first_fire_axial_s = Some(t);
-                self.summary.axial_on_length_m = Some(self.yp[0]);
+                self.summary.axial_on_length_m = Some(self.yp[StateLayout::LENGTH]);
             }
         }
     }
@@ -1051,7 +1057,8 @@ impl<'m> Driver<'m> {
         match model.params.events.at_tether_end {
             TetherEndAction::Stop => {
                 // The located point lies within the event tolerance past the end.
-                self.yp[0] = self.yp[0].min(model.params.tether.length_m);
+                self.yp[StateLayout::LENGTH] =
+                    self.yp[StateLayout::LENGTH].min(model.params.tether.length_m);
                 self.sys.to_internal(&self.yp, &mut self.yi);
                 self.refresh();
                 self.ext.track(model, &self.yp, &self.sys.out);
@@ -1101,10 +1108,11 @@ impl<'m> Driver<'m> {
                 tr.push(RowKind::End, s.end_time_s, yp, &self.sys.out);
             }
         }
-        s.final_length_m = yp[0];
-        s.impulse_inplane_n_s = yp[2 * nu + 6];
-        s.impulse_outofplane_n_s = yp[2 * nu + 7];
-        s.impulse_axial_n_s = yp[2 * nu + 8];
+        let sl = StateLayout::new(nu);
+        s.final_length_m = yp[sl.length()];
+        s.impulse_inplane_n_s = yp[sl.impulse_inplane()];
+        s.impulse_outofplane_n_s = yp[sl.impulse_outofplane()];
+        s.impulse_axial_n_s = yp[sl.impulse_axial()];
         s.total_impulse_n_s =
             s.impulse_inplane_n_s + s.impulse_outofplane_n_s + s.impulse_axial_n_s;
         let stats = Stepper::<ScaledSystem>::stats(&self.stepper);

@@ -16,7 +16,7 @@
 use differential_equations::prelude::*;
 use std::cell::{Cell, RefCell};
 use std::time::Instant;
-use tether_core::{Latches, Model, Outputs, Params, Preset};
+use tether_core::{AxialLatch, Latches, Model, Outputs, Params, Preset};
 
 /// The model with fixed latches, as the crate's `ODE` and `Event`.
 struct Seg<'a, const D: usize> {
@@ -163,7 +163,7 @@ fn run<const D: usize>(model: &Model, rtol: f64, atol: f64) -> Result {
             latches.outofplane = true;
         }
         if g[6] <= 0.0 {
-            latches.axial = Some((t, y[0]));
+            latches.axial = Some(AxialLatch { since_s: t, length_m: y[0] });
         }
         if latches == before {
             break;
@@ -226,7 +226,12 @@ fn run<const D: usize>(model: &Model, rtol: f64, atol: f64) -> Result {
             }
             4 => latches.inplane = true,
             5 => latches.outofplane = true,
-            _ => latches.axial = Some((t, y[0] * scale[0])),
+            _ => {
+                latches.axial = Some(AxialLatch {
+                    since_s: t,
+                    length_m: y[0] * scale[0],
+                })
+            }
         }
     }
     res.end = t;
