@@ -83,6 +83,53 @@ pub struct DrumStop {
     pub energy_lost_j: f64,
 }
 
+/// Sines and cosines of the attitude angles: sin α, cos α, sin β, cos β and c = cos α cos β.
+#[derive(Clone, Copy)]
+struct Attitude {
+    sa: f64,
+    ca: f64,
+    sb: f64,
+    cb: f64,
+    cc: f64,
+}
+
+/// Mass integrals of the deployed tether and the satellite at one state (docs/model.md §1).
+#[derive(Clone, Copy)]
+struct MassIntegrals<const N: usize> {
+    /// Material coordinate of the drum exit x_e = L − ℓ [m].
+    xe: f64,
+    /// cos(g_i x_e) [-].
+    ce: [f64; N],
+    /// Φ_i = ∫ φ_i dx over the deployed part [m].
+    phi_int: [f64; N],
+    /// Stretched distance y(L) [m].
+    y_l: f64,
+    /// I₁ = ⟨y⟩ [kg·m].
+    i1: f64,
+    /// I₂ = ⟨y²⟩ [kg·m²].
+    i2: f64,
+    /// I₃ = ⟨y·ẏ⟩ [kg·m²/s].
+    i3: f64,
+    /// I_{3+i} = ⟨y φ_i⟩ [kg·m].
+    i3i: [f64; N],
+}
+
+/// Generalized forces of one kind (gravity or aerodynamics) on u₁, the modes, α and β, and
+/// the part along b₃ at the satellite used in its tension balance.
+#[derive(Clone, Copy)]
+struct GenForces<const N: usize> {
+    /// On the reel coordinate [N].
+    axial: f64,
+    /// On the modal coordinates [N].
+    modal: [f64; N],
+    /// On α [N·m].
+    alpha: f64,
+    /// On β [N·m].
+    beta: f64,
+    /// Along b₃ at the satellite (gravity: per unit mass [m/s²]; aerodynamics: force [N]).
+    sat: f64,
+}
+
 /// Model constants derived once from [`Params`].
 #[derive(Debug, Clone)]
 pub struct Model {
@@ -447,7 +494,10 @@ impl Model {
     }
 
     /// [`Model::evaluate`] for ν = N: fixed-size arrays, so the loops unroll and carry no
-    /// bounds checks. The arithmetic is exactly that of the general form.
+    /// bounds checks. The arithmetic is exactly that of the general form. Reads the state, then
+    /// the steps of docs/model.md §1–4 as inlined helpers ([`Model::modal_integrals`],
+    /// [`Model::gravity`], [`Model::aerodynamics`], [`Model::thrust_laws`],
+    /// [`Model::torque_law`]), then solves the mass-matrix system and fills the outputs.
     #[inline(always)]
     fn evaluate_n<const N: usize>(
         &self,
@@ -464,7 +514,6 @@ impl Model {
         let rho = p.tether.linear_density_kg_per_m;
         let len = p.tether.length_m;
         let om = self.omega;
-        let om2 = om * om;
 
         let sl = StateLayout::new(N);
         let l = y[sl.length()];
@@ -475,9 +524,152 @@ impl Model {
         let uq: &[f64; N] = y[sl.modal_rates()].try_into().expect("state length");
         let (ad, bd) = (y[sl.alpha_rate()], y[sl.beta_rate()]);
 
-        // --- Deployed-tether modal integrals over x in [x_e, L], x_e = L - l.
-        let xe = len - l;
+        let ints = self.modal_integrals::<N>(len - l, l, u1, q, uq);
+        let (sa, ca) = self.trig.sin_cos(alpha);
+        let (sb, cb) = self.trig.sin_cos(beta);
+        let att = Attitude {
+            sa,
+            ca,
+            sb,
+            cb,
+            cc: ca * cb,
+        };
+        let w = ad - om;
+        let kin = bd * bd + w * w * cb * cb;
+        let grav = self.gravity::<N>(&ints, &att, l, q);
+        let aero = self.aerodynamics::<N>(t, &ints, &att, l, q);
+        let (g1, gq, g_alpha, g_beta, g3_sat) =
+            (grav.axial, grav.modal, grav.alpha, grav.beta, grav.sat);
+        let (q1a, qqa, qaa, qba, aero3_sat) =
+            (aero.axial, aero.modal, aero.alpha, aero.beta, aero.sat);
+        let (f1, f2, tau) = self.thrust_laws(latches, &ints, cb, l, u1, ad, bd);
+        let (lc, drum_force) = self.torque_law(t, latches, l, u1, [alpha, beta, ad, bd], tau);
+        let MassIntegrals {
+            ce,
+            phi_int,
+            y_l,
+            i1,
+            i2,
+            i3,
+            i3i,
+            ..
+        } = ints;
 
+        // --- Mass-matrix system for (u̇₁, q̈).
+        let n = nu + 1;
+        let mut rhs = [0.0; MAXN];
+        rhs[0] = kin * i1 + g1 + q1a + drum_force + tau;
+        for i in 0..nu {
+            let mut el = 0.0;
+            for j in 0..nu {
+                let k = self.ka[i][j];
+                el += k * q[j] + k * (self.fa / self.ea) * uq[j];
+            }
+            rhs[i + 1] = kin * i3i[i] + gq[i] + qqa[i] + tau * self.sin1a[i] - el;
+        }
+        let (acc, brake_force) = self.accelerations::<N>(&rhs, locked, latches.brake);
+
+        // --- Angles.
+        let tb = sb / cb;
+        let q_alpha = g_alpha + qaa + y_l * cb * f1;
+        let q_beta = g_beta + qba - y_l * f2;
+        let add = 2.0 * w * bd * tb - 2.0 * (i3 / i2) * w + q_alpha / (i2 * cb * cb);
+        let bdd = -w * w * sb * cb - 2.0 * (i3 / i2) * bd + q_beta / i2;
+
+        // --- Derivatives.
+        dy[sl.length()] = u1;
+        for i in 0..nu {
+            dy[sl.modal(i)] = uq[i];
+            dy[sl.modal_rate(i)] = acc[i + 1];
+        }
+        dy[sl.alpha()] = ad;
+        dy[sl.beta()] = bd;
+        dy[sl.reel_rate()] = acc[0];
+        dy[sl.alpha_rate()] = add;
+        dy[sl.beta_rate()] = bdd;
+        dy[sl.impulse_inplane()] = f1.abs();
+        dy[sl.impulse_outofplane()] = f2.abs();
+        dy[sl.impulse_axial()] = tau;
+
+        // --- Tensions.
+        // Momentum balance along b3 of the deployed tether + satellite (material accelerations):
+        let mut dep_acc = rho * l * acc[0] + m * acc[0];
+        let mut wdd_l = 0.0;
+        for i in 0..nu {
+            dep_acc += rho * phi_int[i] * acc[i + 1];
+            wdd_l += self.sin1a[i] * acc[i + 1];
+        }
+        dep_acc += m * wdd_l;
+        out.tension_exit_n = kin * i1 + g1 + q1a + tau - dep_acc;
+        out.tension_sat_n = m * (kin * y_l + g3_sat - (acc[0] + wdd_l)) + tau + aero3_sat;
+        let mut te = 0.0;
+        let mut ts = 0.0;
+        for i in 0..nu {
+            let strain = self.ea * q[i] + self.fa * uq[i];
+            te += strain * self.ga[i] * ce[i];
+            ts += strain * self.ga[i] * self.cos1a[i];
+        }
+        out.tension_exit_modal_n = te;
+        out.tension_sat_modal_n = ts;
+        out.thrust_inplane_n = f1;
+        out.thrust_outofplane_n = f2;
+        out.thrust_axial_n = tau;
+        out.commanded_length_m = lc;
+        out.drum_force_n = drum_force;
+        out.distance_m = y_l;
+        out.brake_force_n = brake_force;
+        out.satellite_altitude_m = self.satellite_altitude_m(y);
+        if let Some(gf) = gen_forces {
+            gf[..n].copy_from_slice(&rhs[..n]);
+        }
+    }
+
+    /// Solves the mass-matrix system (docs/model.md §3) M [u̇₁; q̈] = rhs with the constant
+    /// inverse; with the drum locked u̇₁ = 0 and the modal block's own inverse, and with the
+    /// brake on also the brake's load [N] from the u₁ row. Returns (u̇₁, q̈) and that load.
+    #[inline(always)]
+    fn accelerations<const N: usize>(
+        &self,
+        rhs: &[f64; MAXN],
+        locked: bool,
+        brake: bool,
+    ) -> ([f64; MAXN], f64) {
+        let nu = N;
+        let n = nu + 1;
+        let mut acc = [0.0; MAXN];
+        let mut brake_force = 0.0;
+        if locked {
+            for i in 0..nu {
+                acc[i + 1] = (0..nu).map(|j| self.minv_locked_a[i][j] * rhs[j + 1]).sum();
+            }
+            if brake {
+                // The u₁ row with u̇₁ = 0: Σ M₀ᵢ q̈ᵢ = rhs₀ + B; the brake carries −B outward.
+                let m_row: f64 = (0..nu).map(|i| self.mass[i + 1] * acc[i + 1]).sum();
+                brake_force = rhs[0] - m_row;
+            }
+        } else {
+            for i in 0..n {
+                acc[i] = (0..n).map(|j| self.minv_a[i][j] * rhs[j]).sum();
+            }
+        }
+        (acc, brake_force)
+    }
+
+    /// Mass integrals of the deployed tether and the satellite (docs/model.md §1, §3): the
+    /// modal integrals Φ_i = ∫φ_i, S_i = ∫ s φ_i and P_ij = ∫φ_iφ_j over x in [x_e, L], the
+    /// stretched distance y(L), and I₁, I₂, I₃, I_{3+i}.
+    #[inline(always)]
+    fn modal_integrals<const N: usize>(
+        &self,
+        xe: f64,
+        l: f64,
+        u1: f64,
+        q: &[f64; N],
+        uq: &[f64; N],
+    ) -> MassIntegrals<N> {
+        let nu = N;
+        let m = self.params.satellite.mass_kg;
+        let rho = self.params.tether.linear_density_kg_per_m;
         let mut se = [0.0; N];
         let mut ce = [0.0; N];
         let mut phi_int = [0.0; N]; // Φ_i = ∫ φ_i dx
@@ -539,15 +731,36 @@ impl Model {
             let pq: f64 = (0..nu).map(|j| pij[i][j] * q[j]).sum();
             i3i[i] = rho * (s_int[i] + pq) + m * y_l * self.sin1a[i];
         }
+        MassIntegrals {
+            xe,
+            ce,
+            phi_int,
+            y_l,
+            i1,
+            i2,
+            i3,
+            i3i,
+        }
+    }
 
-        // --- Angles.
-        let (sa, ca) = self.trig.sin_cos(alpha);
-        let (sb, cb) = self.trig.sin_cos(beta);
-        let cc = ca * cb;
-        let w = ad - om;
-        let kin = bd * bd + w * w * cb * cb;
-
-        // --- Gravity generalized forces.
+    /// Generalized gravity forces (docs/model.md §2): the gradient law or inverse-square
+    /// gravity by Gauss–Legendre quadrature along the tether.
+    #[inline(always)]
+    fn gravity<const N: usize>(
+        &self,
+        ints: &MassIntegrals<N>,
+        att: &Attitude,
+        l: f64,
+        q: &[f64; N],
+    ) -> GenForces<N> {
+        let p = &self.params;
+        let nu = N;
+        let m = p.satellite.mass_kg;
+        let rho = p.tether.linear_density_kg_per_m;
+        let om2 = self.omega * self.omega;
+        let Attitude { sa, ca, sb, cb, cc } = *att;
+        let (xe, y_l, i1, i2) = (ints.xe, ints.y_l, ints.i1, ints.i2);
+        let i3i = &ints.i3i;
         let mut g1;
         let mut gq = [0.0; N];
         let g_alpha;
@@ -609,7 +822,31 @@ impl Model {
                 g3_sat = gs[2];
             }
         }
+        GenForces {
+            axial: g1,
+            modal: gq,
+            alpha: g_alpha,
+            beta: g_beta,
+            sat: g3_sat,
+        }
+    }
 
+    /// Generalized aerodynamic forces (docs/model.md §2, Eqs. 12, 13, 24, 25) of the drag on
+    /// the tether and the satellite; zero when the density scale is 0.
+    #[inline(always)]
+    fn aerodynamics<const N: usize>(
+        &self,
+        t: f64,
+        ints: &MassIntegrals<N>,
+        att: &Attitude,
+        l: f64,
+        q: &[f64; N],
+    ) -> GenForces<N> {
+        let p = &self.params;
+        let nu = N;
+        let om = self.omega;
+        let Attitude { sa, ca, sb, cb, cc } = *att;
+        let (xe, y_l) = (ints.xe, ints.y_l);
         // --- Aerodynamics (Eqs. 12, 13, 24, 25): wind v_w = ωR a1 + ΩR sin(ωt) a2.
         let mut q1a = 0.0;
         let mut qqa = [0.0; N];
@@ -651,7 +888,34 @@ impl Model {
             qba = 0.5 * (big_om * r * swt * cb + om * r * sa * sb) * lever;
             aero3_sat = -0.5 * hh * w3;
         }
+        GenForces {
+            axial: q1a,
+            modal: qqa,
+            alpha: qaa,
+            beta: qba,
+            sat: aero3_sat,
+        }
+    }
 
+    /// Controls, thrust laws (docs/model.md §4, Eqs. 30–35): the side forces F₁, F₂ of the
+    /// latched thrusters and the tether-aligned thrust τ.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn thrust_laws<const N: usize>(
+        &self,
+        latches: &Latches,
+        ints: &MassIntegrals<N>,
+        cb: f64,
+        l: f64,
+        u1: f64,
+        ad: f64,
+        bd: f64,
+    ) -> (f64, f64, f64) {
+        let p = &self.params;
+        let m = p.satellite.mass_kg;
+        let rho = p.tether.linear_density_kg_per_m;
+        let om = self.omega;
+        let (i2, y_l) = (ints.i2, ints.y_l);
         // --- Thrust laws (30)-(35).
         let th = &p.thrusters;
         let delta = if l > 0.0 {
@@ -674,7 +938,27 @@ impl Model {
         } else {
             0.0
         };
+        (f1, f2, tau)
+    }
 
+    /// Controls, torque law (docs/model.md §4, Eqs. 28–29, and the terminal reel-in): the
+    /// commanded length ℓ_c and the drum force T_c/r [N]. `angles` is (α, β, α̇, β̇).
+    #[inline(always)]
+    fn torque_law(
+        &self,
+        t: f64,
+        latches: &Latches,
+        l: f64,
+        u1: f64,
+        angles: [f64; 4],
+        tau: f64,
+    ) -> (f64, f64) {
+        let p = &self.params;
+        let m = p.satellite.mass_kg;
+        let rho = p.tether.linear_density_kg_per_m;
+        let om = self.omega;
+        let om2 = om * om;
+        let [alpha, beta, ad, bd] = angles;
         // --- Torque law (28)-(29); terminal constant-rate reel-in once the axial thruster is on.
         let c = &p.control;
         let (lc, lc_dot) = match latches.axial {
@@ -713,89 +997,7 @@ impl Model {
         let feedforward = if rate_servo { -tau } else { 0.0 };
         let drum_force =
             -3.0 * (m + 0.5 * rho * l) * om2 * l + feedforward + self.m_total * accel_cmd;
-
-        // --- Mass-matrix system for (u̇₁, q̈).
-        let n = nu + 1;
-        let mut rhs = [0.0; MAXN];
-        rhs[0] = kin * i1 + g1 + q1a + drum_force + tau;
-        for i in 0..nu {
-            let mut el = 0.0;
-            for j in 0..nu {
-                let k = self.ka[i][j];
-                el += k * q[j] + k * (self.fa / self.ea) * uq[j];
-            }
-            rhs[i + 1] = kin * i3i[i] + gq[i] + qqa[i] + tau * self.sin1a[i] - el;
-        }
-        let mut acc = [0.0; MAXN];
-        let mut brake_force = 0.0;
-        if locked {
-            for i in 0..nu {
-                acc[i + 1] = (0..nu).map(|j| self.minv_locked_a[i][j] * rhs[j + 1]).sum();
-            }
-            if latches.brake {
-                // The u₁ row with u̇₁ = 0: Σ M₀ᵢ q̈ᵢ = rhs₀ + B; the brake carries −B outward.
-                let m_row: f64 = (0..nu).map(|i| self.mass[i + 1] * acc[i + 1]).sum();
-                brake_force = rhs[0] - m_row;
-            }
-        } else {
-            for i in 0..n {
-                acc[i] = (0..n).map(|j| self.minv_a[i][j] * rhs[j]).sum();
-            }
-        }
-
-        // --- Angles.
-        let tb = sb / cb;
-        let q_alpha = g_alpha + qaa + y_l * cb * f1;
-        let q_beta = g_beta + qba - y_l * f2;
-        let add = 2.0 * w * bd * tb - 2.0 * (i3 / i2) * w + q_alpha / (i2 * cb * cb);
-        let bdd = -w * w * sb * cb - 2.0 * (i3 / i2) * bd + q_beta / i2;
-
-        // --- Derivatives.
-        dy[sl.length()] = u1;
-        for i in 0..nu {
-            dy[sl.modal(i)] = uq[i];
-            dy[sl.modal_rate(i)] = acc[i + 1];
-        }
-        dy[sl.alpha()] = ad;
-        dy[sl.beta()] = bd;
-        dy[sl.reel_rate()] = acc[0];
-        dy[sl.alpha_rate()] = add;
-        dy[sl.beta_rate()] = bdd;
-        dy[sl.impulse_inplane()] = f1.abs();
-        dy[sl.impulse_outofplane()] = f2.abs();
-        dy[sl.impulse_axial()] = tau;
-
-        // --- Tensions.
-        // Momentum balance along b3 of the deployed tether + satellite (material accelerations):
-        let mut dep_acc = rho * l * acc[0] + m * acc[0];
-        let mut wdd_l = 0.0;
-        for i in 0..nu {
-            dep_acc += rho * phi_int[i] * acc[i + 1];
-            wdd_l += self.sin1a[i] * acc[i + 1];
-        }
-        dep_acc += m * wdd_l;
-        out.tension_exit_n = kin * i1 + g1 + q1a + tau - dep_acc;
-        out.tension_sat_n = m * (kin * y_l + g3_sat - (acc[0] + wdd_l)) + tau + aero3_sat;
-        let mut te = 0.0;
-        let mut ts = 0.0;
-        for i in 0..nu {
-            let strain = self.ea * q[i] + self.fa * uq[i];
-            te += strain * self.ga[i] * ce[i];
-            ts += strain * self.ga[i] * self.cos1a[i];
-        }
-        out.tension_exit_modal_n = te;
-        out.tension_sat_modal_n = ts;
-        out.thrust_inplane_n = f1;
-        out.thrust_outofplane_n = f2;
-        out.thrust_axial_n = tau;
-        out.commanded_length_m = lc;
-        out.drum_force_n = drum_force;
-        out.distance_m = y_l;
-        out.brake_force_n = brake_force;
-        out.satellite_altitude_m = self.satellite_altitude_m(y);
-        if let Some(gf) = gen_forces {
-            gf[..n].copy_from_slice(&rhs[..n]);
-        }
+        (lc, drum_force)
     }
 
     /// The tension used for slack and the axial switch, per `events.tension_station` and
