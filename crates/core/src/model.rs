@@ -648,8 +648,8 @@ impl Model {
                 brake_force = rhs[0] - m_row;
             }
         } else {
-            for i in 0..n {
-                acc[i] = (0..n).map(|j| self.minv_a[i][j] * rhs[j]).sum();
+            for (a, row) in acc.iter_mut().zip(&self.minv_a).take(n) {
+                *a = (0..n).map(|j| row[j] * rhs[j]).sum();
             }
         }
         (acc, brake_force)
@@ -794,8 +794,8 @@ impl Model {
                 };
                 let gs = geff(y_l);
                 g1 = m * gs[2];
-                for i in 0..nu {
-                    gq[i] = m * gs[2] * self.sin1a[i];
+                for (g, s1) in gq.iter_mut().zip(&self.sin1a) {
+                    *g = m * gs[2] * s1;
                 }
                 let mut ga = m * y_l * cb * gs[0];
                 let mut gb = -m * y_l * gs[1];
@@ -865,8 +865,8 @@ impl Model {
             let h_exit = p.orbit.altitude_m;
             let kappa = cc * y_l / l;
             let mut modes = [(0.0, 0.0); N];
-            for i in 0..nu {
-                modes[i] = (self.ga[i], self.ga[i] * xe);
+            for (mode, &gi) in modes.iter_mut().zip(&self.ga) {
+                *mode = (gi, gi * xe);
             }
             let mut ints = [0.0; MAXN + 1];
             self.atm
@@ -1246,10 +1246,10 @@ fn gauss_legendre() -> ([f64; GL_N], [f64; GL_N]) {
     let x = [
         -0.960_289_856_497_536_2,
         -0.796_666_477_413_626_7,
-        -0.525_532_409_916_329_0,
+        -0.525_532_409_916_329,
         -0.183_434_642_495_649_8,
         0.183_434_642_495_649_8,
-        0.525_532_409_916_329_0,
+        0.525_532_409_916_329,
         0.796_666_477_413_626_7,
         0.960_289_856_497_536_2,
     ];
@@ -1257,8 +1257,8 @@ fn gauss_legendre() -> ([f64; GL_N], [f64; GL_N]) {
         0.101_228_536_290_376_3,
         0.222_381_034_453_374_5,
         0.313_706_645_877_887_3,
-        0.362_683_783_378_362_0,
-        0.362_683_783_378_362_0,
+        0.362_683_783_378_362,
+        0.362_683_783_378_362,
         0.313_706_645_877_887_3,
         0.222_381_034_453_374_5,
         0.101_228_536_290_376_3,

@@ -862,7 +862,7 @@ impl<'m> Driver<'m> {
                 continue;
             }
             let root = self.locate(k, lo, glo, hi, ghi);
-            if first.map_or(true, |(_, tf)| root < tf) {
+            if first.is_none_or(|(_, tf)| root < tf) {
                 first = Some((e, root));
             }
         }
