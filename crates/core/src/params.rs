@@ -694,11 +694,11 @@ impl Params {
                 expected: format!("an integer from 1 to {MAX_MODES}"),
             });
         }
-        if p.solver.max_steps == 0 {
+        if !(1..=MAX_STEPS_LIMIT).contains(&p.solver.max_steps) {
             return Err(ParamError {
                 key: "solver.max_steps".into(),
-                value: "0".into(),
-                expected: "a positive integer".into(),
+                value: p.solver.max_steps.to_string(),
+                expected: format!("an integer from 1 to {MAX_STEPS_LIMIT}"),
             });
         }
         Ok(())
@@ -707,6 +707,10 @@ impl Params {
 
 /// Largest supported number of longitudinal modes ν.
 pub const MAX_MODES: usize = 8;
+
+/// Largest accepted `solver.max_steps`: 1e9 steps of the cheapest method are hours of
+/// computing, so a larger budget is a typing error rather than a request.
+pub const MAX_STEPS_LIMIT: u64 = 1_000_000_000;
 
 enum RangeKind {
     Closed(f64, f64),
@@ -812,12 +816,12 @@ pub const PARAM_DOCS: &[ParamDoc] = docs! {
     "events.tension_model", "", "momentum (balance of deployed tether + satellite) or modal (strain); also the tension compared with the breaking load", "momentum: converged (docs/model.md)";
     "events.at_tether_end", "", "brake (the drum stops when the whole tether is out, holds while the law pays out, releases on reel-in) or stop (end the run, outcome tether_end)", "brake: what a deployer's drum does when it is empty (docs/model.md sec. 4)";
     "events.min_satellite_altitude_m", "m", "the run ends (outcome altitude_floor) when the satellite's altitude falls below this, [0, orbit altitude)", "[Choice] 100 km, the Karman line (FAI): below it drag heating and orbital decay of the satellite make the model meaningless (docs/model.md sec. 4)";
-    "solver.method", "", "dopri5, dop853 or ark436 (IMEX)", "work-precision study in docs/model.md";
+    "solver.method", "", "dopri5, dop853, ark436 (IMEX) or exprk43 (exponential)", "work-precision study in docs/model.md";
     "solver.rtol", "-", "relative tolerance, 1e-14..1e-2", "convergence study in docs/model.md";
     "solver.atol", "-", "absolute tolerance on the scaled state, 1e-16..1", "convergence study in docs/model.md";
     "solver.max_step_s", "s", "largest step, (0, 1e5]", "600 s";
     "solver.event_tol_s", "s", "event-time location tolerance, 1e-12..10", "1e-6 s";
-    "solver.max_steps", "-", "step budget per run, >= 1", "5e6";
+    "solver.max_steps", "-", "step budget per run, 1..1e9", "5e6";
 };
 
 /// Looks up the documentation of a key.
@@ -861,6 +865,21 @@ mod tests {
         let mut p = Params::paper_thrust();
         p.tether.breaking_load_n = -1.0;
         assert_eq!(p.validate().unwrap_err().key, "tether.breaking_load_n");
+        // The documented range of the step budget is the checked one (1..=1e9).
+        for (steps, ok) in [
+            (0, false),
+            (1, true),
+            (MAX_STEPS_LIMIT, true),
+            (MAX_STEPS_LIMIT + 1, false),
+        ] {
+            let mut p = Params::paper_thrust();
+            p.solver.max_steps = steps;
+            assert_eq!(p.validate().is_ok(), ok, "max_steps = {steps}");
+        }
+        assert!(param_doc("solver.max_steps")
+            .unwrap()
+            .meaning
+            .ends_with("1..1e9"));
         let mut p = Params::paper_thrust();
         p.events.min_satellite_altitude_m = 250.0e3;
         assert_eq!(
