@@ -1,4 +1,4 @@
-//! Criterion benches of `tether-core` (issue 5):
+//! Criterion benches of `tether-core`:
 //!
 //! * `rhs/nu{1,3,5}/drag_{on,off}`: one evaluation of the equations of motion
 //!   (`Model::evaluate`, outputs included) at the paper-thrust initial state (100 km deployed,

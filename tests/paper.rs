@@ -1,6 +1,6 @@
 //! Reproduction of Banerjee & Kane (AIAA 82-1421), Sec. II, guarded against regressions: the
 //! outcomes of the three paper presets (slack with tension control alone, completion without
-//! slack in both thrust cases), their headline numbers against the paper within the issue's
+//! slack in both thrust cases), their headline numbers against the paper within stated
 //! tolerances where we match them, against our own reproduced values (results/paper/README.md,
 //! written by `tether paper`) within tight regression bands, the paper's qualitative thruster
 //! behaviour, and the end-of-stationkeeping angles. Runs in about a second in release mode.
@@ -16,7 +16,7 @@
 
 use tether_core::{simulate, Outcome, Params, RowKind, RunOptions, Summary, Trajectory};
 
-/// The paper's numbers (Sec. II) and the issue's tolerances.
+/// The paper's numbers (Sec. II) and the tolerances we hold them to.
 mod paper {
     /// "The dashed curve crosses the horizontal axis at t = 6.65 h" [s].
     pub const SLACK_TIME_S: f64 = 6.65 * 3600.0;
@@ -28,7 +28,7 @@ mod paper {
     pub const IMPULSE_NS: f64 = 35_300.0;
     /// "The total thrust impulse required for this case is 45,444 N-s" [N·s].
     pub const IMPULSE_FAST_NS: f64 = 45_444.0;
-    /// Issue 3: every number within 5 %, the slack length (two figures) within 10 %.
+    /// Every number within 5 %, the slack length (given to two figures) within 10 %.
     pub const TOL: f64 = 0.05;
     pub const TOL_SLACK_LENGTH: f64 = 0.10;
 }

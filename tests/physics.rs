@@ -307,7 +307,7 @@ fn inverse_square_gravity_agrees_with_gradient_to_first_order() {
 // ---- The tether end, the altitude floor and the breaking load ----
 
 /// The paper's thrust case started at α₀ = 0.3 rad: the angle feedback of the torque law pays
-/// tether out at once, so the whole 100 km is out within minutes (the reproduction).
+/// tether out at once, so the whole 100 km is out within minutes.
 fn pays_out() -> Params {
     let mut p = Params::paper_thrust();
     p.initial.alpha_rad = 0.3;

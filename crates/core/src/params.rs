@@ -339,7 +339,7 @@ impl Default for Params {
 
 impl Params {
     /// Figs. 1–5 with thrust: the paper's Sec. II case, ε = 1.27 read as 1.27×10⁻⁴ s⁻¹
-    /// (NOTES.md: the only reading for which ℓ_c(6.65 h) ≈ 5 km), α₀ = −0.1, β₀ = 0.1 rad,
+    /// (the only reading for which ℓ_c(6.65 h) ≈ 5 km, docs/model.md §4), α₀ = −0.1, β₀ = 0.1 rad,
     /// 100 km, polar orbit, 450 kg satellite (the paper's impulse is quoted "for a 450-kg
     /// satellite"). The parameters the paper leaves out are chosen in `docs/model.md` §6
     /// ("Parameter set") within their plausible ranges: a 2 mm Kevlar tether (4.5 kg/km,
@@ -347,7 +347,7 @@ impl Params {
     /// mean atmosphere and a 233 km Shuttle altitude — the altitude at which stationkeeping at
     /// 100 km has the paper's end-of-stationkeeping angles (α ≈ −0.05, |β| ≈ 0.004 rad). With
     /// them `tether paper` (results/paper/README.md) reproduces the slack time and length and
-    /// both impulses within the issue's tolerances; the retrieval time is 6 % long.
+    /// both impulses within the tolerances of `tests/paper.rs`; the retrieval time is 6 % long.
     pub fn paper_thrust() -> Self {
         Params {
             orbit: Orbit {
@@ -783,7 +783,7 @@ pub const PARAM_DOCS: &[ParamDoc] = docs! {
     "drum.radius_m", "m", "drum radius r, (0, 10]", "estimate (TSS-class reel); only J/r^2 enters the model";
     "drum.inertia_kg_m2", "kg*m^2", "drum axial inertia J, 0..1e4", "estimate: J/r^2 = 50 kg, range 0..200 kg (the wound tether is already in rho*L)";
     "drum.locked", "", "true: deployed length held (stationkeeping), torque law unused", "false for retrieval";
-    "control.retrieval_rate_per_s", "1/s", "retrieval rate epsilon of l_c = l0 exp(-eps t), 0..1e-2", "paper: 1.27 (Figs. 1-5), 2.00 (Figs. 6-9), read as 1e-4 1/s (NOTES.md)";
+    "control.retrieval_rate_per_s", "1/s", "retrieval rate epsilon of l_c = l0 exp(-eps t), 0..1e-2", "paper: 1.27 (Figs. 1-5), 2.00 (Figs. 6-9), read as 1e-4 1/s (docs/model.md sec. 4)";
     "control.gain_alpha_rate", "-", "gain on omega*alpha_dot in Eq. (28), -100..100", "paper prints 1";
     "control.gain_beta_rate", "-", "gain on omega*beta_dot in Eq. (28), -100..100", "paper prints 1";
     "control.gain_alpha", "-", "gain on omega^2*alpha in Eq. (28), -100..100", "paper prints 1";
