@@ -111,6 +111,107 @@ impl RowKind {
     }
 }
 
+/// What a trajectory column is computed from: the time, the physical state and the outputs.
+struct TrajectoryRow<'a> {
+    t: f64,
+    sl: StateLayout,
+    y: &'a [f64],
+    out: &'a Outputs,
+}
+
+/// One trajectory column: its name (unit in the suffix) and its value at a row.
+struct TrajectoryColumn {
+    name: &'static str,
+    value: fn(&TrajectoryRow) -> f64,
+}
+
+/// The trajectory's columns before the modal coordinates `q1_m`…`qν_m`, in file order: names
+/// and values from one table, so they cannot be matched wrongly by position.
+const TRAJECTORY_COLUMNS: &[TrajectoryColumn] = &[
+    TrajectoryColumn {
+        name: "t_s",
+        value: |r| r.t,
+    },
+    TrajectoryColumn {
+        name: "length_m",
+        value: |r| r.y[r.sl.length()],
+    },
+    TrajectoryColumn {
+        name: "length_rate_m_per_s",
+        value: |r| r.y[r.sl.reel_rate()],
+    },
+    TrajectoryColumn {
+        name: "alpha_rad",
+        value: |r| r.y[r.sl.alpha()],
+    },
+    TrajectoryColumn {
+        name: "beta_rad",
+        value: |r| r.y[r.sl.beta()],
+    },
+    TrajectoryColumn {
+        name: "alpha_rate_rad_per_s",
+        value: |r| r.y[r.sl.alpha_rate()],
+    },
+    TrajectoryColumn {
+        name: "beta_rate_rad_per_s",
+        value: |r| r.y[r.sl.beta_rate()],
+    },
+    TrajectoryColumn {
+        name: "tension_exit_n",
+        value: |r| r.out.tension_exit_n,
+    },
+    TrajectoryColumn {
+        name: "tension_sat_n",
+        value: |r| r.out.tension_sat_n,
+    },
+    TrajectoryColumn {
+        name: "tension_exit_modal_n",
+        value: |r| r.out.tension_exit_modal_n,
+    },
+    TrajectoryColumn {
+        name: "tension_sat_modal_n",
+        value: |r| r.out.tension_sat_modal_n,
+    },
+    TrajectoryColumn {
+        name: "thrust_inplane_n",
+        value: |r| r.out.thrust_inplane_n,
+    },
+    TrajectoryColumn {
+        name: "thrust_outofplane_n",
+        value: |r| r.out.thrust_outofplane_n,
+    },
+    TrajectoryColumn {
+        name: "thrust_axial_n",
+        value: |r| r.out.thrust_axial_n,
+    },
+    TrajectoryColumn {
+        name: "commanded_length_m",
+        value: |r| r.out.commanded_length_m,
+    },
+    TrajectoryColumn {
+        name: "drum_force_n",
+        value: |r| r.out.drum_force_n,
+    },
+    TrajectoryColumn {
+        name: "distance_m",
+        value: |r| r.out.distance_m,
+    },
+    TrajectoryColumn {
+        name: "satellite_altitude_m",
+        value: |r| r.out.satellite_altitude_m,
+    },
+    TrajectoryColumn {
+        name: "brake_force_n",
+        value: |r| r.out.brake_force_n,
+    },
+    TrajectoryColumn {
+        name: "impulse_total_n_s",
+        value: |r| {
+            r.y[r.sl.impulse_inplane()] + r.y[r.sl.impulse_outofplane()] + r.y[r.sl.impulse_axial()]
+        },
+    },
+];
+
 /// A time history: columns of equal length. Units in the column names.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Trajectory {
@@ -126,31 +227,10 @@ pub struct Trajectory {
 
 impl Trajectory {
     fn new(nu: usize) -> Self {
-        let mut names: Vec<String> = [
-            "t_s",
-            "length_m",
-            "length_rate_m_per_s",
-            "alpha_rad",
-            "beta_rad",
-            "alpha_rate_rad_per_s",
-            "beta_rate_rad_per_s",
-            "tension_exit_n",
-            "tension_sat_n",
-            "tension_exit_modal_n",
-            "tension_sat_modal_n",
-            "thrust_inplane_n",
-            "thrust_outofplane_n",
-            "thrust_axial_n",
-            "commanded_length_m",
-            "drum_force_n",
-            "distance_m",
-            "satellite_altitude_m",
-            "brake_force_n",
-            "impulse_total_n_s",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+        let mut names: Vec<String> = TRAJECTORY_COLUMNS
+            .iter()
+            .map(|c| c.name.to_string())
+            .collect();
         for i in 0..nu {
             names.push(format!("q{}_m", i + 1));
         }
@@ -182,35 +262,14 @@ impl Trajectory {
     }
 
     fn push(&mut self, kind: RowKind, t: f64, y: &[f64], o: &Outputs) {
-        let nu = self.nu;
-        let sl = StateLayout::new(nu);
-        let vals = [
-            t,
-            y[sl.length()],
-            y[sl.reel_rate()],
-            y[sl.alpha()],
-            y[sl.beta()],
-            y[sl.alpha_rate()],
-            y[sl.beta_rate()],
-            o.tension_exit_n,
-            o.tension_sat_n,
-            o.tension_exit_modal_n,
-            o.tension_sat_modal_n,
-            o.thrust_inplane_n,
-            o.thrust_outofplane_n,
-            o.thrust_axial_n,
-            o.commanded_length_m,
-            o.drum_force_n,
-            o.distance_m,
-            o.satellite_altitude_m,
-            o.brake_force_n,
-            y[sl.impulse_inplane()] + y[sl.impulse_outofplane()] + y[sl.impulse_axial()],
-        ];
-        for (c, v) in vals.iter().enumerate() {
-            self.columns[c].push(*v);
+        let sl = StateLayout::new(self.nu);
+        let row = TrajectoryRow { t, sl, y, out: o };
+        for (col, c) in self.columns.iter_mut().zip(TRAJECTORY_COLUMNS) {
+            col.push((c.value)(&row));
         }
-        for i in 0..nu {
-            self.columns[vals.len() + i].push(y[1 + i]);
+        let first_mode = TRAJECTORY_COLUMNS.len();
+        for (i, col) in self.columns[first_mode..].iter_mut().enumerate() {
+            col.push(y[sl.modal(i)]);
         }
         self.kind.push(kind);
     }
@@ -1160,5 +1219,39 @@ fn empty_summary(length_m: f64) -> Summary {
         rejected_steps: 0,
         rhs_evals: 0,
         error: None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The trajectory's names come from the column table, are unique, carry an SI unit suffix,
+    /// and each column's values follow its name: a run's `length_m` column ends at the
+    /// summary's final length and `t_s` at its end time.
+    #[test]
+    fn trajectory_columns_are_named_from_one_table() {
+        let tr = Trajectory::new(3);
+        assert_eq!(tr.names.len(), TRAJECTORY_COLUMNS.len() + 3);
+        let mut seen = std::collections::HashSet::new();
+        for n in &tr.names {
+            assert!(seen.insert(n.clone()), "duplicate column {n}");
+            let unit_ok = ["_s", "_m", "_rad", "_n", "_n_s", "_m_per_s", "_rad_per_s"]
+                .iter()
+                .any(|u| n.ends_with(u));
+            assert!(unit_ok, "column {n} has no unit suffix");
+        }
+        let mut p = Params::paper_thrust();
+        p.events.time_limit_s = 2000.0;
+        let opts = RunOptions {
+            sample_interval_s: Some(500.0),
+            ..RunOptions::default()
+        };
+        let (s, tr) = simulate(&p, &opts).expect("valid preset");
+        let tr = tr.expect("trajectory asked for");
+        let last = |name: &str| *tr.column(name).and_then(|c| c.last()).expect("column");
+        assert_eq!(last("length_m"), s.final_length_m);
+        assert_eq!(last("t_s"), s.end_time_s);
+        assert_eq!(last("impulse_total_n_s"), s.total_impulse_n_s);
     }
 }
