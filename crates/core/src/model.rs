@@ -171,7 +171,8 @@ pub struct Model {
 }
 
 impl Model {
-    /// Builds the model; `params` must have passed [`Params::validate`].
+    /// Builds the model; `params` must have passed [`Params::validate`]. Over 80 lines: it
+    /// computes each constant once, in dependency order, and fills the fixed-size copies.
     pub fn new(params: &Params) -> Self {
         let p = params;
         let nu = p.tether.modes;
@@ -497,7 +498,10 @@ impl Model {
     /// bounds checks. The arithmetic is exactly that of the general form. Reads the state, then
     /// the steps of docs/model.md §1–4 as inlined helpers ([`Model::modal_integrals`],
     /// [`Model::gravity`], [`Model::aerodynamics`], [`Model::thrust_laws`],
-    /// [`Model::torque_law`]), then solves the mass-matrix system and fills the outputs.
+    /// [`Model::torque_law`]), then solves the mass-matrix system and fills the outputs. It is
+    /// longer than the usual 80 lines because the reading of the state, the assembly of the
+    /// mass-matrix right-hand side and the writing of every derivative and output stay in one
+    /// place, in the order of the state table; all physics is in the helpers.
     #[inline(always)]
     fn evaluate_n<const N: usize>(
         &self,
@@ -657,7 +661,8 @@ impl Model {
 
     /// Mass integrals of the deployed tether and the satellite (docs/model.md §1, §3): the
     /// modal integrals Φ_i = ∫φ_i, S_i = ∫ s φ_i and P_ij = ∫φ_iφ_j over x in [x_e, L], the
-    /// stretched distance y(L), and I₁, I₂, I₃, I_{3+i}.
+    /// stretched distance y(L), and I₁, I₂, I₃, I_{3+i} (a little over 80 lines: one pass of
+    /// sums whose intermediate values feed each other).
     #[inline(always)]
     fn modal_integrals<const N: usize>(
         &self,
@@ -744,7 +749,8 @@ impl Model {
     }
 
     /// Generalized gravity forces (docs/model.md §2): the gradient law or inverse-square
-    /// gravity by Gauss–Legendre quadrature along the tether.
+    /// gravity by Gauss–Legendre quadrature along the tether (the two models side by side in
+    /// one `match`, hence a little over 80 lines).
     #[inline(always)]
     fn gravity<const N: usize>(
         &self,
@@ -1031,6 +1037,8 @@ impl Model {
     /// of the motion relative to the orbiting frame, T₀ the centrifugal part, V_g the gravity
     /// potential to the same (first) order as Eq. (11), V_e the strain energy of the whole tether.
     /// Constant when the drum is locked and drag, thrust and damping are off (docs/model.md §5).
+    /// Over 80 lines: one quadrature of one energy expression, kept whole so it can be read
+    /// against §5 (a test oracle, not on the hot path).
     pub fn jacobi_integral(&self, y: &[f64]) -> f64 {
         let p = &self.params;
         let nu = self.nu;

@@ -348,6 +348,7 @@ impl Params {
     /// 100 km has the paper's end-of-stationkeeping angles (α ≈ −0.05, |β| ≈ 0.004 rad). With
     /// them `tether paper` (results/paper/README.md) reproduces the slack time and length and
     /// both impulses within the tolerances of `tests/paper.rs`; the retrieval time is 6 % long.
+    /// (Over 80 lines: one struct literal naming every parameter.)
     pub fn paper_thrust() -> Self {
         Params {
             orbit: Orbit {
@@ -461,7 +462,8 @@ impl Params {
         p
     }
 
-    /// Checks every range; the error names the dotted key.
+    /// Checks every range; the error names the dotted key. Long because it is a table, one
+    /// (key, value, range) row per parameter, then the ranges that depend on other parameters.
     pub fn validate(&self) -> Result<(), ParamError> {
         use std::f64::consts::{FRAC_PI_2, PI};
         let p = self;
