@@ -3,20 +3,12 @@
 //! in physical state variables, the tensions at both tether ends, the torque law and the thrust
 //! laws.
 //!
-//! State vector (physical, SI), ν = number of modes:
-//!
-//! | index | symbol | meaning |
-//! |---|---|---|
-//! | 0 | ℓ = rθ | deployed unstretched length [m] |
-//! | 1..=ν | q_i | modal coordinates [m] |
-//! | ν+1, ν+2 | α, β | in-plane and out-of-plane angles [rad] |
-//! | ν+3 | u₁ = ℓ̇ | reel rate [m/s] |
-//! | ν+4..=2ν+3 | u_{1+i} = q̇_i | modal rates [m/s] |
-//! | 2ν+4, 2ν+5 | α̇, β̇ | angle rates [rad/s] |
-//! | 2ν+6..=2ν+8 | J₁, J₂, J_τ | impulse of the in-plane, out-of-plane and axial thrusters [N·s] |
+//! The state vector (physical, SI) is laid out by [`StateLayout`].
 
 use crate::atmosphere::Atmosphere;
 use crate::params::{GravityModel, Params, TensionModel, TensionStation};
+use crate::state::StateLayout;
+use crate::trig::TrigTable;
 
 /// Gauss–Legendre order used along the tether for inverse-square gravity.
 const GL_N: usize = 8;
@@ -32,11 +24,19 @@ pub struct Latches {
     pub inplane: bool,
     /// Out-of-plane side thruster firing.
     pub outofplane: bool,
-    /// Tether-aligned thruster firing and terminal reel-in active, with its start time [s]
-    /// and the deployed length then [m].
-    pub axial: Option<(f64, f64)>,
+    /// Tether-aligned thruster firing and terminal reel-in active since the switch.
+    pub axial: Option<AxialLatch>,
     /// Drum brake holding the reel at the tether end (u₁ ≡ 0, ℓ = L).
     pub brake: bool,
+}
+
+/// When the tether-aligned thruster latched on: the terminal reel-in starts from here.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxialLatch {
+    /// Time of the switch [s].
+    pub since_s: f64,
+    /// Deployed length at the switch [m].
+    pub length_m: f64,
 }
 
 /// Everything the right-hand side knows besides the state: quantities for outputs and events.
@@ -83,6 +83,53 @@ pub struct DrumStop {
     pub energy_lost_j: f64,
 }
 
+/// Sines and cosines of the attitude angles: sin α, cos α, sin β, cos β and c = cos α cos β.
+#[derive(Clone, Copy)]
+struct Attitude {
+    sa: f64,
+    ca: f64,
+    sb: f64,
+    cb: f64,
+    cc: f64,
+}
+
+/// Mass integrals of the deployed tether and the satellite at one state (docs/model.md §1).
+#[derive(Clone, Copy)]
+struct MassIntegrals<const N: usize> {
+    /// Material coordinate of the drum exit x_e = L − ℓ [m].
+    xe: f64,
+    /// cos(g_i x_e) [-].
+    ce: [f64; N],
+    /// Φ_i = ∫ φ_i dx over the deployed part [m].
+    phi_int: [f64; N],
+    /// Stretched distance y(L) [m].
+    y_l: f64,
+    /// I₁ = ⟨y⟩ [kg·m].
+    i1: f64,
+    /// I₂ = ⟨y²⟩ [kg·m²].
+    i2: f64,
+    /// I₃ = ⟨y·ẏ⟩ [kg·m²/s].
+    i3: f64,
+    /// I_{3+i} = ⟨y φ_i⟩ [kg·m].
+    i3i: [f64; N],
+}
+
+/// Generalized forces of one kind (gravity or aerodynamics) on u₁, the modes, α and β, and
+/// the part along b₃ at the satellite used in its tension balance.
+#[derive(Clone, Copy)]
+struct GenForces<const N: usize> {
+    /// On the reel coordinate [N].
+    axial: f64,
+    /// On the modal coordinates [N].
+    modal: [f64; N],
+    /// On α [N·m].
+    alpha: f64,
+    /// On β [N·m].
+    beta: f64,
+    /// Along b₃ at the satellite (gravity: per unit mass [m/s²]; aerodynamics: force [N]).
+    sat: f64,
+}
+
 /// Model constants derived once from [`Params`].
 #[derive(Debug, Clone)]
 pub struct Model {
@@ -107,6 +154,7 @@ pub struct Model {
     minv: Vec<f64>,
     minv_locked: Vec<f64>,
     atm: Atmosphere,
+    trig: TrigTable,
     /// m + ρL + J/r² [kg].
     m_total: f64,
     ea: f64,
@@ -123,7 +171,8 @@ pub struct Model {
 }
 
 impl Model {
-    /// Builds the model; `params` must have passed [`Params::validate`].
+    /// Builds the model; `params` must have passed [`Params::validate`]. Over 80 lines: it
+    /// computes each constant once, in dependency order, and fills the fixed-size copies.
     pub fn new(params: &Params) -> Self {
         let p = params;
         let nu = p.tether.modes;
@@ -208,6 +257,7 @@ impl Model {
             minv,
             minv_locked,
             atm: Atmosphere::vallado().with_scale(p.environment.density_scale),
+            trig: TrigTable::new(),
             m_total,
             ea,
             fa,
@@ -216,36 +266,43 @@ impl Model {
         }
     }
 
+    /// Where each quantity sits in the state vector.
+    #[inline(always)]
+    pub fn layout(&self) -> StateLayout {
+        StateLayout::new(self.nu)
+    }
+
     /// Dimension of the state vector, 2ν + 9.
     pub fn dim(&self) -> usize {
-        2 * self.nu + 9
+        self.layout().dim()
     }
 
     /// Index of α in the state vector.
     pub fn i_alpha(&self) -> usize {
-        self.nu + 1
+        self.layout().alpha()
     }
 
     /// Index of β in the state vector.
     pub fn i_beta(&self) -> usize {
-        self.nu + 2
+        self.layout().beta()
     }
 
     /// Index of the reel rate u₁ in the state vector.
     pub fn i_reel_rate(&self) -> usize {
-        self.nu + 3
+        self.layout().reel_rate()
     }
 
     /// Index of the first modal rate q̇₁ in the state vector (the ν rates follow).
     pub fn i_modal_rates(&self) -> usize {
-        self.nu + 4
+        self.layout().modal_rate(0)
     }
 
     /// Stretched distance from the drum exit to the satellite, y(L) = ℓ + Σ qᵢ sin γᵢ [m].
     pub fn satellite_distance_m(&self, y: &[f64]) -> f64 {
-        let mut d = y[0];
+        let sl = self.layout();
+        let mut d = y[sl.length()];
         for i in 0..self.nu {
-            d += y[1 + i] * self.sin1[i];
+            d += y[sl.modal(i)] * self.sin1[i];
         }
         d
     }
@@ -300,7 +357,7 @@ impl Model {
             y[iu + k] += self.minv[k * n] * impulse;
         }
         y[iu] = 0.0;
-        y[0] = self.params.tether.length_m;
+        y[self.layout().length()] = self.params.tether.length_m;
         DrumStop {
             reel_rate_m_per_s: u1,
             effective_mass_kg: 1.0 / m00,
@@ -345,17 +402,18 @@ impl Model {
     pub fn initial_state(&self) -> Vec<f64> {
         let p = &self.params;
         let nu = self.nu;
-        let mut y = vec![0.0; self.dim()];
-        y[0] = p.initial.length_m;
-        y[nu + 1] = p.initial.alpha_rad;
-        y[nu + 2] = p.initial.beta_rad;
-        y[nu + 3] = if p.drum.locked {
+        let sl = self.layout();
+        let mut y = vec![0.0; sl.dim()];
+        y[sl.length()] = p.initial.length_m;
+        y[sl.alpha()] = p.initial.alpha_rad;
+        y[sl.beta()] = p.initial.beta_rad;
+        y[sl.reel_rate()] = if p.drum.locked {
             0.0
         } else {
             p.initial.length_rate_m_per_s
         };
-        y[2 * nu + 4] = p.initial.alpha_rate_rad_per_s;
-        y[2 * nu + 5] = p.initial.beta_rate_rad_per_s;
+        y[sl.alpha_rate()] = p.initial.alpha_rate_rad_per_s;
+        y[sl.beta_rate()] = p.initial.beta_rate_rad_per_s;
         if p.initial.modes == crate::params::InitialModes::Static {
             // Fixed point of K q = F_q(q) with all accelerations and modal rates zero: the
             // modal loads depend on q only through the tiny geometric terms, so it converges
@@ -367,8 +425,8 @@ impl Model {
                 let mut change: f64 = 0.0;
                 for i in 0..nu {
                     let qi: f64 = (0..nu).map(|j| kinv[i * nu + j] * f[j]).sum();
-                    change = change.max((qi - y[1 + i]).abs());
-                    y[1 + i] = qi;
+                    change = change.max((qi - y[sl.modal(i)]).abs());
+                    y[sl.modal(i)] = qi;
                 }
                 if change < 1e-12 {
                     break;
@@ -387,7 +445,7 @@ impl Model {
         // rhs holds the generalized forces including elasticity; add K q back.
         for i in 0..self.nu {
             let kq: f64 = (0..self.nu)
-                .map(|j| self.stiffness[i * self.nu + j] * y[1 + j])
+                .map(|j| self.stiffness[i * self.nu + j] * y[self.layout().modal(j)])
                 .sum();
             f[i] = rhs[i + 1] + kq;
         }
@@ -437,7 +495,13 @@ impl Model {
     }
 
     /// [`Model::evaluate`] for ν = N: fixed-size arrays, so the loops unroll and carry no
-    /// bounds checks. The arithmetic is exactly that of the general form.
+    /// bounds checks. The arithmetic is exactly that of the general form. Reads the state, then
+    /// the steps of docs/model.md §1–4 as inlined helpers ([`Model::modal_integrals`],
+    /// [`Model::gravity`], [`Model::aerodynamics`], [`Model::thrust_laws`],
+    /// [`Model::torque_law`]), then solves the mass-matrix system and fills the outputs. It is
+    /// longer than the usual 80 lines because the reading of the state, the assembly of the
+    /// mass-matrix right-hand side and the writing of every derivative and output stay in one
+    /// place, in the order of the state table; all physics is in the helpers.
     #[inline(always)]
     fn evaluate_n<const N: usize>(
         &self,
@@ -454,26 +518,170 @@ impl Model {
         let rho = p.tether.linear_density_kg_per_m;
         let len = p.tether.length_m;
         let om = self.omega;
-        let om2 = om * om;
 
-        let l = y[0];
-        let q: &[f64; N] = y[1..=nu].try_into().expect("state length");
-        let (alpha, beta) = (y[nu + 1], y[nu + 2]);
+        let sl = StateLayout::new(N);
+        let l = y[sl.length()];
+        let q: &[f64; N] = y[sl.modal_coords()].try_into().expect("state length");
+        let (alpha, beta) = (y[sl.alpha()], y[sl.beta()]);
         let locked = p.drum.locked || latches.brake;
-        let u1 = if locked { 0.0 } else { y[nu + 3] };
-        let uq: &[f64; N] = y[nu + 4..2 * nu + 4].try_into().expect("state length");
-        let (ad, bd) = (y[2 * nu + 4], y[2 * nu + 5]);
+        let u1 = if locked { 0.0 } else { y[sl.reel_rate()] };
+        let uq: &[f64; N] = y[sl.modal_rates()].try_into().expect("state length");
+        let (ad, bd) = (y[sl.alpha_rate()], y[sl.beta_rate()]);
 
-        // --- Deployed-tether modal integrals over x in [x_e, L], x_e = L - l.
-        let xe = len - l;
+        let ints = self.modal_integrals::<N>(len - l, l, u1, q, uq);
+        let (sa, ca) = self.trig.sin_cos(alpha);
+        let (sb, cb) = self.trig.sin_cos(beta);
+        let att = Attitude {
+            sa,
+            ca,
+            sb,
+            cb,
+            cc: ca * cb,
+        };
+        let w = ad - om;
+        let kin = bd * bd + w * w * cb * cb;
+        let grav = self.gravity::<N>(&ints, &att, l, q);
+        let aero = self.aerodynamics::<N>(t, &ints, &att, l, q);
+        let (g1, gq, g_alpha, g_beta, g3_sat) =
+            (grav.axial, grav.modal, grav.alpha, grav.beta, grav.sat);
+        let (q1a, qqa, qaa, qba, aero3_sat) =
+            (aero.axial, aero.modal, aero.alpha, aero.beta, aero.sat);
+        let (f1, f2, tau) = self.thrust_laws(latches, &ints, cb, l, u1, ad, bd);
+        let (lc, drum_force) = self.torque_law(t, latches, l, u1, [alpha, beta, ad, bd], tau);
+        let MassIntegrals {
+            ce,
+            phi_int,
+            y_l,
+            i1,
+            i2,
+            i3,
+            i3i,
+            ..
+        } = ints;
 
+        // --- Mass-matrix system for (u̇₁, q̈).
+        let n = nu + 1;
+        let mut rhs = [0.0; MAXN];
+        rhs[0] = kin * i1 + g1 + q1a + drum_force + tau;
+        for i in 0..nu {
+            let mut el = 0.0;
+            for j in 0..nu {
+                let k = self.ka[i][j];
+                el += k * q[j] + k * (self.fa / self.ea) * uq[j];
+            }
+            rhs[i + 1] = kin * i3i[i] + gq[i] + qqa[i] + tau * self.sin1a[i] - el;
+        }
+        let (acc, brake_force) = self.accelerations::<N>(&rhs, locked, latches.brake);
+
+        // --- Angles.
+        let tb = sb / cb;
+        let q_alpha = g_alpha + qaa + y_l * cb * f1;
+        let q_beta = g_beta + qba - y_l * f2;
+        let add = 2.0 * w * bd * tb - 2.0 * (i3 / i2) * w + q_alpha / (i2 * cb * cb);
+        let bdd = -w * w * sb * cb - 2.0 * (i3 / i2) * bd + q_beta / i2;
+
+        // --- Derivatives.
+        dy[sl.length()] = u1;
+        for i in 0..nu {
+            dy[sl.modal(i)] = uq[i];
+            dy[sl.modal_rate(i)] = acc[i + 1];
+        }
+        dy[sl.alpha()] = ad;
+        dy[sl.beta()] = bd;
+        dy[sl.reel_rate()] = acc[0];
+        dy[sl.alpha_rate()] = add;
+        dy[sl.beta_rate()] = bdd;
+        dy[sl.impulse_inplane()] = f1.abs();
+        dy[sl.impulse_outofplane()] = f2.abs();
+        dy[sl.impulse_axial()] = tau;
+
+        // --- Tensions.
+        // Momentum balance along b3 of the deployed tether + satellite (material accelerations):
+        let mut dep_acc = rho * l * acc[0] + m * acc[0];
+        let mut wdd_l = 0.0;
+        for i in 0..nu {
+            dep_acc += rho * phi_int[i] * acc[i + 1];
+            wdd_l += self.sin1a[i] * acc[i + 1];
+        }
+        dep_acc += m * wdd_l;
+        out.tension_exit_n = kin * i1 + g1 + q1a + tau - dep_acc;
+        out.tension_sat_n = m * (kin * y_l + g3_sat - (acc[0] + wdd_l)) + tau + aero3_sat;
+        let mut te = 0.0;
+        let mut ts = 0.0;
+        for i in 0..nu {
+            let strain = self.ea * q[i] + self.fa * uq[i];
+            te += strain * self.ga[i] * ce[i];
+            ts += strain * self.ga[i] * self.cos1a[i];
+        }
+        out.tension_exit_modal_n = te;
+        out.tension_sat_modal_n = ts;
+        out.thrust_inplane_n = f1;
+        out.thrust_outofplane_n = f2;
+        out.thrust_axial_n = tau;
+        out.commanded_length_m = lc;
+        out.drum_force_n = drum_force;
+        out.distance_m = y_l;
+        out.brake_force_n = brake_force;
+        out.satellite_altitude_m = self.satellite_altitude_m(y);
+        if let Some(gf) = gen_forces {
+            gf[..n].copy_from_slice(&rhs[..n]);
+        }
+    }
+
+    /// Solves the mass-matrix system (docs/model.md §3) M [u̇₁; q̈] = rhs with the constant
+    /// inverse; with the drum locked u̇₁ = 0 and the modal block's own inverse, and with the
+    /// brake on also the brake's load [N] from the u₁ row. Returns (u̇₁, q̈) and that load.
+    #[inline(always)]
+    fn accelerations<const N: usize>(
+        &self,
+        rhs: &[f64; MAXN],
+        locked: bool,
+        brake: bool,
+    ) -> ([f64; MAXN], f64) {
+        let nu = N;
+        let n = nu + 1;
+        let mut acc = [0.0; MAXN];
+        let mut brake_force = 0.0;
+        if locked {
+            for i in 0..nu {
+                acc[i + 1] = (0..nu).map(|j| self.minv_locked_a[i][j] * rhs[j + 1]).sum();
+            }
+            if brake {
+                // The u₁ row with u̇₁ = 0: Σ M₀ᵢ q̈ᵢ = rhs₀ + B; the brake carries −B outward.
+                let m_row: f64 = (0..nu).map(|i| self.mass[i + 1] * acc[i + 1]).sum();
+                brake_force = rhs[0] - m_row;
+            }
+        } else {
+            for (a, row) in acc.iter_mut().zip(&self.minv_a).take(n) {
+                *a = (0..n).map(|j| row[j] * rhs[j]).sum();
+            }
+        }
+        (acc, brake_force)
+    }
+
+    /// Mass integrals of the deployed tether and the satellite (docs/model.md §1, §3): the
+    /// modal integrals Φ_i = ∫φ_i, S_i = ∫ s φ_i and P_ij = ∫φ_iφ_j over x in [x_e, L], the
+    /// stretched distance y(L), and I₁, I₂, I₃, I_{3+i} (a little over 80 lines: one pass of
+    /// sums whose intermediate values feed each other).
+    #[inline(always)]
+    fn modal_integrals<const N: usize>(
+        &self,
+        xe: f64,
+        l: f64,
+        u1: f64,
+        q: &[f64; N],
+        uq: &[f64; N],
+    ) -> MassIntegrals<N> {
+        let nu = N;
+        let m = self.params.satellite.mass_kg;
+        let rho = self.params.tether.linear_density_kg_per_m;
         let mut se = [0.0; N];
         let mut ce = [0.0; N];
         let mut phi_int = [0.0; N]; // Φ_i = ∫ φ_i dx
         let mut s_int = [0.0; N]; // S_i = ∫ s φ_i dx
         for i in 0..nu {
             let gi = self.ga[i];
-            let (s, c) = self.atm.sin_cos(gi * xe);
+            let (s, c) = self.trig.sin_cos(gi * xe);
             se[i] = s;
             ce[i] = c;
             phi_int[i] = (c - self.cos1a[i]) / gi;
@@ -528,15 +736,37 @@ impl Model {
             let pq: f64 = (0..nu).map(|j| pij[i][j] * q[j]).sum();
             i3i[i] = rho * (s_int[i] + pq) + m * y_l * self.sin1a[i];
         }
+        MassIntegrals {
+            xe,
+            ce,
+            phi_int,
+            y_l,
+            i1,
+            i2,
+            i3,
+            i3i,
+        }
+    }
 
-        // --- Angles.
-        let (sa, ca) = self.atm.sin_cos(alpha);
-        let (sb, cb) = self.atm.sin_cos(beta);
-        let cc = ca * cb;
-        let w = ad - om;
-        let kin = bd * bd + w * w * cb * cb;
-
-        // --- Gravity generalized forces.
+    /// Generalized gravity forces (docs/model.md §2): the gradient law or inverse-square
+    /// gravity by Gauss–Legendre quadrature along the tether (the two models side by side in
+    /// one `match`, hence a little over 80 lines).
+    #[inline(always)]
+    fn gravity<const N: usize>(
+        &self,
+        ints: &MassIntegrals<N>,
+        att: &Attitude,
+        l: f64,
+        q: &[f64; N],
+    ) -> GenForces<N> {
+        let p = &self.params;
+        let nu = N;
+        let m = p.satellite.mass_kg;
+        let rho = p.tether.linear_density_kg_per_m;
+        let om2 = self.omega * self.omega;
+        let Attitude { sa, ca, sb, cb, cc } = *att;
+        let (xe, y_l, i1, i2) = (ints.xe, ints.y_l, ints.i1, ints.i2);
+        let i3i = &ints.i3i;
         let mut g1;
         let mut gq = [0.0; N];
         let g_alpha;
@@ -570,8 +800,8 @@ impl Model {
                 };
                 let gs = geff(y_l);
                 g1 = m * gs[2];
-                for i in 0..nu {
-                    gq[i] = m * gs[2] * self.sin1a[i];
+                for (g, s1) in gq.iter_mut().zip(&self.sin1a) {
+                    *g = m * gs[2] * s1;
                 }
                 let mut ga = m * y_l * cb * gs[0];
                 let mut gb = -m * y_l * gs[1];
@@ -598,7 +828,31 @@ impl Model {
                 g3_sat = gs[2];
             }
         }
+        GenForces {
+            axial: g1,
+            modal: gq,
+            alpha: g_alpha,
+            beta: g_beta,
+            sat: g3_sat,
+        }
+    }
 
+    /// Generalized aerodynamic forces (docs/model.md §2, Eqs. 12, 13, 24, 25) of the drag on
+    /// the tether and the satellite; zero when the density scale is 0.
+    #[inline(always)]
+    fn aerodynamics<const N: usize>(
+        &self,
+        t: f64,
+        ints: &MassIntegrals<N>,
+        att: &Attitude,
+        l: f64,
+        q: &[f64; N],
+    ) -> GenForces<N> {
+        let p = &self.params;
+        let nu = N;
+        let om = self.omega;
+        let Attitude { sa, ca, sb, cb, cc } = *att;
+        let (xe, y_l) = (ints.xe, ints.y_l);
         // --- Aerodynamics (Eqs. 12, 13, 24, 25): wind v_w = ωR a1 + ΩR sin(ωt) a2.
         let mut q1a = 0.0;
         let mut qqa = [0.0; N];
@@ -607,7 +861,7 @@ impl Model {
         let mut aero3_sat = 0.0;
         if p.environment.density_scale > 0.0 {
             let r = self.radius;
-            let swt = self.atm.sin_cos(om * t + p.orbit.phase_rad).0;
+            let swt = self.trig.sin_cos(om * t + p.orbit.phase_rad).0;
             let big_om = p.orbit.earth_rate_rad_per_s;
             let w3 = om * r * sa * cb - big_om * r * sb * swt;
             let vperp2 = (om * r).powi(2) * (1.0 - sa * sa * cb * cb)
@@ -617,8 +871,8 @@ impl Model {
             let h_exit = p.orbit.altitude_m;
             let kappa = cc * y_l / l;
             let mut modes = [(0.0, 0.0); N];
-            for i in 0..nu {
-                modes[i] = (self.ga[i], self.ga[i] * xe);
+            for (mode, &gi) in modes.iter_mut().zip(&self.ga) {
+                *mode = (gi, gi * xe);
             }
             let mut ints = [0.0; MAXN + 1];
             self.atm
@@ -640,7 +894,34 @@ impl Model {
             qba = 0.5 * (big_om * r * swt * cb + om * r * sa * sb) * lever;
             aero3_sat = -0.5 * hh * w3;
         }
+        GenForces {
+            axial: q1a,
+            modal: qqa,
+            alpha: qaa,
+            beta: qba,
+            sat: aero3_sat,
+        }
+    }
 
+    /// Controls, thrust laws (docs/model.md §4, Eqs. 30–35): the side forces F₁, F₂ of the
+    /// latched thrusters and the tether-aligned thrust τ.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn thrust_laws<const N: usize>(
+        &self,
+        latches: &Latches,
+        ints: &MassIntegrals<N>,
+        cb: f64,
+        l: f64,
+        u1: f64,
+        ad: f64,
+        bd: f64,
+    ) -> (f64, f64, f64) {
+        let p = &self.params;
+        let m = p.satellite.mass_kg;
+        let rho = p.tether.linear_density_kg_per_m;
+        let om = self.omega;
+        let (i2, y_l) = (ints.i2, ints.y_l);
         // --- Thrust laws (30)-(35).
         let th = &p.thrusters;
         let delta = if l > 0.0 {
@@ -663,11 +944,34 @@ impl Model {
         } else {
             0.0
         };
+        (f1, f2, tau)
+    }
 
+    /// Controls, torque law (docs/model.md §4, Eqs. 28–29, and the terminal reel-in): the
+    /// commanded length ℓ_c and the drum force T_c/r [N]. `angles` is (α, β, α̇, β̇).
+    #[inline(always)]
+    fn torque_law(
+        &self,
+        t: f64,
+        latches: &Latches,
+        l: f64,
+        u1: f64,
+        angles: [f64; 4],
+        tau: f64,
+    ) -> (f64, f64) {
+        let p = &self.params;
+        let m = p.satellite.mass_kg;
+        let rho = p.tether.linear_density_kg_per_m;
+        let om = self.omega;
+        let om2 = om * om;
+        let [alpha, beta, ad, bd] = angles;
         // --- Torque law (28)-(29); terminal constant-rate reel-in once the axial thruster is on.
         let c = &p.control;
         let (lc, lc_dot) = match latches.axial {
-            Some((t0, l0)) if c.final_reel_rate_m_per_s > 0.0 => (
+            Some(AxialLatch {
+                since_s: t0,
+                length_m: l0,
+            }) if c.final_reel_rate_m_per_s > 0.0 => (
                 l0 - c.final_reel_rate_m_per_s * (t - t0),
                 -c.final_reel_rate_m_per_s,
             ),
@@ -699,89 +1003,7 @@ impl Model {
         let feedforward = if rate_servo { -tau } else { 0.0 };
         let drum_force =
             -3.0 * (m + 0.5 * rho * l) * om2 * l + feedforward + self.m_total * accel_cmd;
-
-        // --- Mass-matrix system for (u̇₁, q̈).
-        let n = nu + 1;
-        let mut rhs = [0.0; MAXN];
-        rhs[0] = kin * i1 + g1 + q1a + drum_force + tau;
-        for i in 0..nu {
-            let mut el = 0.0;
-            for j in 0..nu {
-                let k = self.ka[i][j];
-                el += k * q[j] + k * (self.fa / self.ea) * uq[j];
-            }
-            rhs[i + 1] = kin * i3i[i] + gq[i] + qqa[i] + tau * self.sin1a[i] - el;
-        }
-        let mut acc = [0.0; MAXN];
-        let mut brake_force = 0.0;
-        if locked {
-            for i in 0..nu {
-                acc[i + 1] = (0..nu).map(|j| self.minv_locked_a[i][j] * rhs[j + 1]).sum();
-            }
-            if latches.brake {
-                // The u₁ row with u̇₁ = 0: Σ M₀ᵢ q̈ᵢ = rhs₀ + B; the brake carries −B outward.
-                let m_row: f64 = (0..nu).map(|i| self.mass[i + 1] * acc[i + 1]).sum();
-                brake_force = rhs[0] - m_row;
-            }
-        } else {
-            for i in 0..n {
-                acc[i] = (0..n).map(|j| self.minv_a[i][j] * rhs[j]).sum();
-            }
-        }
-
-        // --- Angles.
-        let tb = sb / cb;
-        let q_alpha = g_alpha + qaa + y_l * cb * f1;
-        let q_beta = g_beta + qba - y_l * f2;
-        let add = 2.0 * w * bd * tb - 2.0 * (i3 / i2) * w + q_alpha / (i2 * cb * cb);
-        let bdd = -w * w * sb * cb - 2.0 * (i3 / i2) * bd + q_beta / i2;
-
-        // --- Derivatives.
-        dy[0] = u1;
-        for i in 0..nu {
-            dy[1 + i] = uq[i];
-            dy[nu + 4 + i] = acc[i + 1];
-        }
-        dy[nu + 1] = ad;
-        dy[nu + 2] = bd;
-        dy[nu + 3] = acc[0];
-        dy[2 * nu + 4] = add;
-        dy[2 * nu + 5] = bdd;
-        dy[2 * nu + 6] = f1.abs();
-        dy[2 * nu + 7] = f2.abs();
-        dy[2 * nu + 8] = tau;
-
-        // --- Tensions.
-        // Momentum balance along b3 of the deployed tether + satellite (material accelerations):
-        let mut dep_acc = rho * l * acc[0] + m * acc[0];
-        let mut wdd_l = 0.0;
-        for i in 0..nu {
-            dep_acc += rho * phi_int[i] * acc[i + 1];
-            wdd_l += self.sin1a[i] * acc[i + 1];
-        }
-        dep_acc += m * wdd_l;
-        out.tension_exit_n = kin * i1 + g1 + q1a + tau - dep_acc;
-        out.tension_sat_n = m * (kin * y_l + g3_sat - (acc[0] + wdd_l)) + tau + aero3_sat;
-        let mut te = 0.0;
-        let mut ts = 0.0;
-        for i in 0..nu {
-            let strain = self.ea * q[i] + self.fa * uq[i];
-            te += strain * self.ga[i] * ce[i];
-            ts += strain * self.ga[i] * self.cos1a[i];
-        }
-        out.tension_exit_modal_n = te;
-        out.tension_sat_modal_n = ts;
-        out.thrust_inplane_n = f1;
-        out.thrust_outofplane_n = f2;
-        out.thrust_axial_n = tau;
-        out.commanded_length_m = lc;
-        out.drum_force_n = drum_force;
-        out.distance_m = y_l;
-        out.brake_force_n = brake_force;
-        out.satellite_altitude_m = self.satellite_altitude_m(y);
-        if let Some(gf) = gen_forces {
-            gf[..n].copy_from_slice(&rhs[..n]);
-        }
+        (lc, drum_force)
     }
 
     /// The tension used for slack and the axial switch, per `events.tension_station` and
@@ -815,6 +1037,8 @@ impl Model {
     /// of the motion relative to the orbiting frame, T₀ the centrifugal part, V_g the gravity
     /// potential to the same (first) order as Eq. (11), V_e the strain energy of the whole tether.
     /// Constant when the drum is locked and drag, thrust and damping are off (docs/model.md §5).
+    /// Over 80 lines: one quadrature of one energy expression, kept whole so it can be read
+    /// against §5 (a test oracle, not on the hot path).
     pub fn jacobi_integral(&self, y: &[f64]) -> f64 {
         let p = &self.params;
         let nu = self.nu;
@@ -822,9 +1046,10 @@ impl Model {
         let rho = p.tether.linear_density_kg_per_m;
         let len = p.tether.length_m;
         let om = self.omega;
-        let l = y[0];
-        let (alpha, beta) = (y[nu + 1], y[nu + 2]);
-        let (ad, bd) = (y[2 * nu + 4], y[2 * nu + 5]);
+        let sl = self.layout();
+        let l = y[sl.length()];
+        let (alpha, beta) = (y[sl.alpha()], y[sl.beta()]);
+        let (ad, bd) = (y[sl.alpha_rate()], y[sl.beta_rate()]);
         let xe = len - l;
         // Relative velocity in A of particle x: ẏ b3 + y (α̇ cos β b1 − β̇ b2) (drum locked).
         // Quadrature over the deployed tether (the integrand is smooth), plus the satellite and
@@ -866,8 +1091,8 @@ impl Model {
                 let mut yd = 0.0;
                 for i in 0..nu {
                     let ph = (self.g[i] * x).sin();
-                    yy += y[1 + i] * ph;
-                    yd += y[nu + 4 + i] * ph;
+                    yy += y[sl.modal(i)] * ph;
+                    yd += y[sl.modal_rate(i)] * ph;
                 }
                 h += rho * wk * point(yy, yd);
             }
@@ -875,8 +1100,8 @@ impl Model {
         let mut y_l = l;
         let mut yd_l = 0.0;
         for i in 0..nu {
-            y_l += y[1 + i] * self.sin1[i];
-            yd_l += y[nu + 4 + i] * self.sin1[i];
+            y_l += y[sl.modal(i)] * self.sin1[i];
+            yd_l += y[sl.modal_rate(i)] * self.sin1[i];
         }
         h += m * point(y_l, yd_l);
         // Wound part: kinetic energy of sliding, ½ρ∫₀^{x_e} ẇ² dx; and the strain energy.
@@ -896,8 +1121,8 @@ impl Model {
                         (self.g[j] * xe).sin(),
                         (self.g[j] * xe).cos(),
                     );
-                h += 0.5 * rho * wound * y[nu + 4 + i] * y[nu + 4 + j];
-                h += 0.5 * self.stiffness[i * nu + j] * y[1 + i] * y[1 + j];
+                h += 0.5 * rho * wound * y[sl.modal_rate(i)] * y[sl.modal_rate(j)];
+                h += 0.5 * self.stiffness[i * nu + j] * y[sl.modal(i)] * y[sl.modal(j)];
             }
         }
         h
@@ -1029,10 +1254,10 @@ fn gauss_legendre() -> ([f64; GL_N], [f64; GL_N]) {
     let x = [
         -0.960_289_856_497_536_2,
         -0.796_666_477_413_626_7,
-        -0.525_532_409_916_329_0,
+        -0.525_532_409_916_329,
         -0.183_434_642_495_649_8,
         0.183_434_642_495_649_8,
-        0.525_532_409_916_329_0,
+        0.525_532_409_916_329,
         0.796_666_477_413_626_7,
         0.960_289_856_497_536_2,
     ];
@@ -1040,8 +1265,8 @@ fn gauss_legendre() -> ([f64; GL_N], [f64; GL_N]) {
         0.101_228_536_290_376_3,
         0.222_381_034_453_374_5,
         0.313_706_645_877_887_3,
-        0.362_683_783_378_362_0,
-        0.362_683_783_378_362_0,
+        0.362_683_783_378_362,
+        0.362_683_783_378_362,
         0.313_706_645_877_887_3,
         0.222_381_034_453_374_5,
         0.101_228_536_290_376_3,

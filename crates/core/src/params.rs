@@ -339,7 +339,7 @@ impl Default for Params {
 
 impl Params {
     /// Figs. 1–5 with thrust: the paper's Sec. II case, ε = 1.27 read as 1.27×10⁻⁴ s⁻¹
-    /// (NOTES.md: the only reading for which ℓ_c(6.65 h) ≈ 5 km), α₀ = −0.1, β₀ = 0.1 rad,
+    /// (the only reading for which ℓ_c(6.65 h) ≈ 5 km, docs/model.md §4), α₀ = −0.1, β₀ = 0.1 rad,
     /// 100 km, polar orbit, 450 kg satellite (the paper's impulse is quoted "for a 450-kg
     /// satellite"). The parameters the paper leaves out are chosen in `docs/model.md` §6
     /// ("Parameter set") within their plausible ranges: a 2 mm Kevlar tether (4.5 kg/km,
@@ -347,7 +347,8 @@ impl Params {
     /// mean atmosphere and a 233 km Shuttle altitude — the altitude at which stationkeeping at
     /// 100 km has the paper's end-of-stationkeeping angles (α ≈ −0.05, |β| ≈ 0.004 rad). With
     /// them `tether paper` (results/paper/README.md) reproduces the slack time and length and
-    /// both impulses within the issue's tolerances; the retrieval time is 6 % long.
+    /// both impulses within the tolerances of `tests/paper.rs`; the retrieval time is 6 % long.
+    /// (Over 80 lines: one struct literal naming every parameter.)
     pub fn paper_thrust() -> Self {
         Params {
             orbit: Orbit {
@@ -461,7 +462,8 @@ impl Params {
         p
     }
 
-    /// Checks every range; the error names the dotted key.
+    /// Checks every range; the error names the dotted key. Long because it is a table, one
+    /// (key, value, range) row per parameter, then the ranges that depend on other parameters.
     pub fn validate(&self) -> Result<(), ParamError> {
         use std::f64::consts::{FRAC_PI_2, PI};
         let p = self;
@@ -694,11 +696,11 @@ impl Params {
                 expected: format!("an integer from 1 to {MAX_MODES}"),
             });
         }
-        if p.solver.max_steps == 0 {
+        if !(1..=MAX_STEPS_LIMIT).contains(&p.solver.max_steps) {
             return Err(ParamError {
                 key: "solver.max_steps".into(),
-                value: "0".into(),
-                expected: "a positive integer".into(),
+                value: p.solver.max_steps.to_string(),
+                expected: format!("an integer from 1 to {MAX_STEPS_LIMIT}"),
             });
         }
         Ok(())
@@ -707,6 +709,10 @@ impl Params {
 
 /// Largest supported number of longitudinal modes ν.
 pub const MAX_MODES: usize = 8;
+
+/// Largest accepted `solver.max_steps`: 1e9 steps of the cheapest method are hours of
+/// computing, so a larger budget is a typing error rather than a request.
+pub const MAX_STEPS_LIMIT: u64 = 1_000_000_000;
 
 enum RangeKind {
     Closed(f64, f64),
@@ -779,7 +785,7 @@ pub const PARAM_DOCS: &[ParamDoc] = docs! {
     "drum.radius_m", "m", "drum radius r, (0, 10]", "estimate (TSS-class reel); only J/r^2 enters the model";
     "drum.inertia_kg_m2", "kg*m^2", "drum axial inertia J, 0..1e4", "estimate: J/r^2 = 50 kg, range 0..200 kg (the wound tether is already in rho*L)";
     "drum.locked", "", "true: deployed length held (stationkeeping), torque law unused", "false for retrieval";
-    "control.retrieval_rate_per_s", "1/s", "retrieval rate epsilon of l_c = l0 exp(-eps t), 0..1e-2", "paper: 1.27 (Figs. 1-5), 2.00 (Figs. 6-9), read as 1e-4 1/s (NOTES.md)";
+    "control.retrieval_rate_per_s", "1/s", "retrieval rate epsilon of l_c = l0 exp(-eps t), 0..1e-2", "paper: 1.27 (Figs. 1-5), 2.00 (Figs. 6-9), read as 1e-4 1/s (docs/model.md sec. 4)";
     "control.gain_alpha_rate", "-", "gain on omega*alpha_dot in Eq. (28), -100..100", "paper prints 1";
     "control.gain_beta_rate", "-", "gain on omega*beta_dot in Eq. (28), -100..100", "paper prints 1";
     "control.gain_alpha", "-", "gain on omega^2*alpha in Eq. (28), -100..100", "paper prints 1";
@@ -812,12 +818,12 @@ pub const PARAM_DOCS: &[ParamDoc] = docs! {
     "events.tension_model", "", "momentum (balance of deployed tether + satellite) or modal (strain); also the tension compared with the breaking load", "momentum: converged (docs/model.md)";
     "events.at_tether_end", "", "brake (the drum stops when the whole tether is out, holds while the law pays out, releases on reel-in) or stop (end the run, outcome tether_end)", "brake: what a deployer's drum does when it is empty (docs/model.md sec. 4)";
     "events.min_satellite_altitude_m", "m", "the run ends (outcome altitude_floor) when the satellite's altitude falls below this, [0, orbit altitude)", "[Choice] 100 km, the Karman line (FAI): below it drag heating and orbital decay of the satellite make the model meaningless (docs/model.md sec. 4)";
-    "solver.method", "", "dopri5, dop853 or ark436 (IMEX)", "work-precision study in docs/model.md";
+    "solver.method", "", "dopri5, dop853, ark436 (IMEX) or exprk43 (exponential)", "work-precision study in docs/model.md";
     "solver.rtol", "-", "relative tolerance, 1e-14..1e-2", "convergence study in docs/model.md";
     "solver.atol", "-", "absolute tolerance on the scaled state, 1e-16..1", "convergence study in docs/model.md";
     "solver.max_step_s", "s", "largest step, (0, 1e5]", "600 s";
     "solver.event_tol_s", "s", "event-time location tolerance, 1e-12..10", "1e-6 s";
-    "solver.max_steps", "-", "step budget per run, >= 1", "5e6";
+    "solver.max_steps", "-", "step budget per run, 1..1e9", "5e6";
 };
 
 /// Looks up the documentation of a key.
@@ -861,6 +867,21 @@ mod tests {
         let mut p = Params::paper_thrust();
         p.tether.breaking_load_n = -1.0;
         assert_eq!(p.validate().unwrap_err().key, "tether.breaking_load_n");
+        // The documented range of the step budget is the checked one (1..=1e9).
+        for (steps, ok) in [
+            (0, false),
+            (1, true),
+            (MAX_STEPS_LIMIT, true),
+            (MAX_STEPS_LIMIT + 1, false),
+        ] {
+            let mut p = Params::paper_thrust();
+            p.solver.max_steps = steps;
+            assert_eq!(p.validate().is_ok(), ok, "max_steps = {steps}");
+        }
+        assert!(param_doc("solver.max_steps")
+            .unwrap()
+            .meaning
+            .ends_with("1..1e9"));
         let mut p = Params::paper_thrust();
         p.events.min_satellite_altitude_m = 250.0e3;
         assert_eq!(

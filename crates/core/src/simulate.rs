@@ -5,10 +5,11 @@
 //! event.
 
 use crate::extremes::Extremes;
-use crate::model::{Latches, Model, Outputs};
+use crate::model::{AxialLatch, Latches, Model, Outputs};
 use crate::ode::{self, AnyStepper, OdeSystem, SplitSystem, Stepper, StepperOptions, Tolerances};
 pub use crate::outcome::Outcome;
 use crate::params::{ParamError, Params, TetherEndAction};
+use crate::state::StateLayout;
 use serde::{Deserialize, Serialize};
 
 /// Summary of one retrieval. Times in s, lengths in m, impulses in N·s, tensions in N.
@@ -110,6 +111,107 @@ impl RowKind {
     }
 }
 
+/// What a trajectory column is computed from: the time, the physical state and the outputs.
+struct TrajectoryRow<'a> {
+    t: f64,
+    sl: StateLayout,
+    y: &'a [f64],
+    out: &'a Outputs,
+}
+
+/// One trajectory column: its name (unit in the suffix) and its value at a row.
+struct TrajectoryColumn {
+    name: &'static str,
+    value: fn(&TrajectoryRow) -> f64,
+}
+
+/// The trajectory's columns before the modal coordinates `q1_m`…`qν_m`, in file order: names
+/// and values from one table, so they cannot be matched wrongly by position.
+const TRAJECTORY_COLUMNS: &[TrajectoryColumn] = &[
+    TrajectoryColumn {
+        name: "t_s",
+        value: |r| r.t,
+    },
+    TrajectoryColumn {
+        name: "length_m",
+        value: |r| r.y[r.sl.length()],
+    },
+    TrajectoryColumn {
+        name: "length_rate_m_per_s",
+        value: |r| r.y[r.sl.reel_rate()],
+    },
+    TrajectoryColumn {
+        name: "alpha_rad",
+        value: |r| r.y[r.sl.alpha()],
+    },
+    TrajectoryColumn {
+        name: "beta_rad",
+        value: |r| r.y[r.sl.beta()],
+    },
+    TrajectoryColumn {
+        name: "alpha_rate_rad_per_s",
+        value: |r| r.y[r.sl.alpha_rate()],
+    },
+    TrajectoryColumn {
+        name: "beta_rate_rad_per_s",
+        value: |r| r.y[r.sl.beta_rate()],
+    },
+    TrajectoryColumn {
+        name: "tension_exit_n",
+        value: |r| r.out.tension_exit_n,
+    },
+    TrajectoryColumn {
+        name: "tension_sat_n",
+        value: |r| r.out.tension_sat_n,
+    },
+    TrajectoryColumn {
+        name: "tension_exit_modal_n",
+        value: |r| r.out.tension_exit_modal_n,
+    },
+    TrajectoryColumn {
+        name: "tension_sat_modal_n",
+        value: |r| r.out.tension_sat_modal_n,
+    },
+    TrajectoryColumn {
+        name: "thrust_inplane_n",
+        value: |r| r.out.thrust_inplane_n,
+    },
+    TrajectoryColumn {
+        name: "thrust_outofplane_n",
+        value: |r| r.out.thrust_outofplane_n,
+    },
+    TrajectoryColumn {
+        name: "thrust_axial_n",
+        value: |r| r.out.thrust_axial_n,
+    },
+    TrajectoryColumn {
+        name: "commanded_length_m",
+        value: |r| r.out.commanded_length_m,
+    },
+    TrajectoryColumn {
+        name: "drum_force_n",
+        value: |r| r.out.drum_force_n,
+    },
+    TrajectoryColumn {
+        name: "distance_m",
+        value: |r| r.out.distance_m,
+    },
+    TrajectoryColumn {
+        name: "satellite_altitude_m",
+        value: |r| r.out.satellite_altitude_m,
+    },
+    TrajectoryColumn {
+        name: "brake_force_n",
+        value: |r| r.out.brake_force_n,
+    },
+    TrajectoryColumn {
+        name: "impulse_total_n_s",
+        value: |r| {
+            r.y[r.sl.impulse_inplane()] + r.y[r.sl.impulse_outofplane()] + r.y[r.sl.impulse_axial()]
+        },
+    },
+];
+
 /// A time history: columns of equal length. Units in the column names.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Trajectory {
@@ -125,31 +227,10 @@ pub struct Trajectory {
 
 impl Trajectory {
     fn new(nu: usize) -> Self {
-        let mut names: Vec<String> = [
-            "t_s",
-            "length_m",
-            "length_rate_m_per_s",
-            "alpha_rad",
-            "beta_rad",
-            "alpha_rate_rad_per_s",
-            "beta_rate_rad_per_s",
-            "tension_exit_n",
-            "tension_sat_n",
-            "tension_exit_modal_n",
-            "tension_sat_modal_n",
-            "thrust_inplane_n",
-            "thrust_outofplane_n",
-            "thrust_axial_n",
-            "commanded_length_m",
-            "drum_force_n",
-            "distance_m",
-            "satellite_altitude_m",
-            "brake_force_n",
-            "impulse_total_n_s",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+        let mut names: Vec<String> = TRAJECTORY_COLUMNS
+            .iter()
+            .map(|c| c.name.to_string())
+            .collect();
         for i in 0..nu {
             names.push(format!("q{}_m", i + 1));
         }
@@ -181,34 +262,14 @@ impl Trajectory {
     }
 
     fn push(&mut self, kind: RowKind, t: f64, y: &[f64], o: &Outputs) {
-        let nu = self.nu;
-        let vals = [
-            t,
-            y[0],
-            y[nu + 3],
-            y[nu + 1],
-            y[nu + 2],
-            y[2 * nu + 4],
-            y[2 * nu + 5],
-            o.tension_exit_n,
-            o.tension_sat_n,
-            o.tension_exit_modal_n,
-            o.tension_sat_modal_n,
-            o.thrust_inplane_n,
-            o.thrust_outofplane_n,
-            o.thrust_axial_n,
-            o.commanded_length_m,
-            o.drum_force_n,
-            o.distance_m,
-            o.satellite_altitude_m,
-            o.brake_force_n,
-            y[2 * nu + 6] + y[2 * nu + 7] + y[2 * nu + 8],
-        ];
-        for (c, v) in vals.iter().enumerate() {
-            self.columns[c].push(*v);
+        let sl = StateLayout::new(self.nu);
+        let row = TrajectoryRow { t, sl, y, out: o };
+        for (col, c) in self.columns.iter_mut().zip(TRAJECTORY_COLUMNS) {
+            col.push((c.value)(&row));
         }
-        for i in 0..nu {
-            self.columns[vals.len() + i].push(y[1 + i]);
+        let first_mode = TRAJECTORY_COLUMNS.len();
+        for (i, col) in self.columns[first_mode..].iter_mut().enumerate() {
+            col.push(y[sl.modal(i)]);
         }
         self.kind.push(kind);
     }
@@ -265,10 +326,10 @@ impl<'a> ScaledSystem<'a> {
     /// Wraps a model.
     pub fn new(model: &'a Model) -> Self {
         let n = model.dim();
-        let nu = model.nu;
+        let sl = model.layout();
         let mut scale = vec![1.0; n];
-        scale[2 * nu + 4] = model.omega;
-        scale[2 * nu + 5] = model.omega;
+        scale[sl.alpha_rate()] = model.omega;
+        scale[sl.beta_rate()] = model.omega;
         let a_lin = linear_matrix(model, &scale);
         ScaledSystem {
             model,
@@ -330,9 +391,9 @@ impl<'a> ScaledSystem<'a> {
     /// exactly), so only they are multiplied.
     #[inline(always)]
     fn scale_in(&mut self, y: &[f64]) {
-        let nu = self.model.nu;
+        let sl = self.model.layout();
         self.yp.copy_from_slice(y);
-        for i in [2 * nu + 4, 2 * nu + 5] {
+        for i in [sl.alpha_rate(), sl.beta_rate()] {
             self.yp[i] = y[i] * self.scale[i];
         }
     }
@@ -369,8 +430,8 @@ impl OdeSystem for ScaledSystem<'_> {
         self.eval(t, y);
         // As in `scale_in`: x / 1 = x exactly, so only the angle rates are divided.
         dydt.copy_from_slice(&self.dyp);
-        let nu = self.model.nu;
-        for i in [2 * nu + 4, 2 * nu + 5] {
+        let sl = self.model.layout();
+        for i in [sl.alpha_rate(), sl.beta_rate()] {
             dydt[i] = self.dyp[i] / self.scale[i];
         }
     }
@@ -385,12 +446,13 @@ impl SplitSystem for ScaledSystem<'_> {
     fn nonlinear(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
         self.rhs(t, y, out);
         let n = y.len();
-        let nu = self.model.nu;
-        // Only the rows of q and of (u₁, q̇) are non-zero in A.
-        for r in (1..=nu).chain(nu + 3..=2 * nu + 3) {
+        let sl = self.model.layout();
+        // Only the rows of q and of (u₁, q̇) are non-zero in A, and only the columns of q and
+        // q̇ (not u₁).
+        for r in sl.modal_coords().chain(sl.axial_rates()) {
             let row = &self.a_lin[r * n..(r + 1) * n];
             let mut v = 0.0;
-            for c in (1..=nu).chain(nu + 4..=2 * nu + 3) {
+            for c in sl.modal_coords().chain(sl.modal_rates()) {
                 v += row[c] * y[c];
             }
             out[r] -= v;
@@ -402,21 +464,21 @@ impl SplitSystem for ScaledSystem<'_> {
 fn linear_matrix(model: &Model, scale: &[f64]) -> Vec<f64> {
     let n = model.dim();
     let nu = model.nu;
+    let sl = model.layout();
     let mut a = vec![0.0; n * n];
     let cratio = model.params.tether.damping_pa_s / model.params.tether.elastic_modulus_pa;
     for i in 0..nu {
-        a[(1 + i) * n + nu + 4 + i] = 1.0;
+        a[sl.modal(i) * n + sl.modal_rate(i)] = 1.0;
     }
     let coefs = model.elastic_accel_coefs();
-    for (k, coef) in coefs.iter().enumerate() {
-        let row = nu + 3 + k;
+    for (row, coef) in sl.axial_rates().zip(coefs.iter()) {
         for j in 0..nu {
             let mut kq = 0.0;
             for (i, c) in coef.iter().enumerate() {
                 kq += c * model.stiffness[i * nu + j];
             }
-            a[row * n + 1 + j] = -kq;
-            a[row * n + nu + 4 + j] = -kq * cratio;
+            a[row * n + sl.modal(j)] = -kq;
+            a[row * n + sl.modal_rate(j)] = -kq * cratio;
         }
     }
     for r in 0..n {
@@ -521,7 +583,7 @@ fn event_values(
         if p.drum.locked {
             off
         } else {
-            y[0] - p.events.completion_length_m
+            y[StateLayout::LENGTH] - p.events.completion_length_m
         },
     );
     set(
@@ -539,7 +601,7 @@ fn event_values(
         if p.drum.locked || latches.brake {
             off
         } else {
-            p.tether.length_m - y[0]
+            p.tether.length_m - y[StateLayout::LENGTH]
         },
     );
     set(
@@ -859,7 +921,7 @@ impl<'m> Driver<'m> {
                 continue;
             }
             let root = self.locate(k, lo, glo, hi, ghi);
-            if first.map_or(true, |(_, tf)| root < tf) {
+            if first.is_none_or(|(_, tf)| root < tf) {
                 first = Some((e, root));
             }
         }
@@ -985,7 +1047,7 @@ impl<'m> Driver<'m> {
             Event::Slack => {
                 if self.summary.slack_time_s.is_none() {
                     self.summary.slack_time_s = Some(tr);
-                    self.summary.slack_length_m = Some(self.yp[0]);
+                    self.summary.slack_length_m = Some(self.yp[StateLayout::LENGTH]);
                 }
                 self.slack_seen = true;
                 self.model
@@ -1034,9 +1096,12 @@ impl<'m> Driver<'m> {
                 self.summary.first_fire_outofplane_s = Some(t);
             }
             _ => {
-                self.sys.latches.axial = Some((t, self.yp[0]));
+                self.sys.latches.axial = Some(AxialLatch {
+                    since_s: t,
+                    length_m: self.yp[StateLayout::LENGTH],
+                });
                 self.summary.first_fire_axial_s = Some(t);
-                self.summary.axial_on_length_m = Some(self.yp[0]);
+                self.summary.axial_on_length_m = Some(self.yp[StateLayout::LENGTH]);
             }
         }
     }
@@ -1051,7 +1116,8 @@ impl<'m> Driver<'m> {
         match model.params.events.at_tether_end {
             TetherEndAction::Stop => {
                 // The located point lies within the event tolerance past the end.
-                self.yp[0] = self.yp[0].min(model.params.tether.length_m);
+                self.yp[StateLayout::LENGTH] =
+                    self.yp[StateLayout::LENGTH].min(model.params.tether.length_m);
                 self.sys.to_internal(&self.yp, &mut self.yi);
                 self.refresh();
                 self.ext.track(model, &self.yp, &self.sys.out);
@@ -1101,10 +1167,11 @@ impl<'m> Driver<'m> {
                 tr.push(RowKind::End, s.end_time_s, yp, &self.sys.out);
             }
         }
-        s.final_length_m = yp[0];
-        s.impulse_inplane_n_s = yp[2 * nu + 6];
-        s.impulse_outofplane_n_s = yp[2 * nu + 7];
-        s.impulse_axial_n_s = yp[2 * nu + 8];
+        let sl = StateLayout::new(nu);
+        s.final_length_m = yp[sl.length()];
+        s.impulse_inplane_n_s = yp[sl.impulse_inplane()];
+        s.impulse_outofplane_n_s = yp[sl.impulse_outofplane()];
+        s.impulse_axial_n_s = yp[sl.impulse_axial()];
         s.total_impulse_n_s =
             s.impulse_inplane_n_s + s.impulse_outofplane_n_s + s.impulse_axial_n_s;
         let stats = Stepper::<ScaledSystem>::stats(&self.stepper);
@@ -1152,5 +1219,39 @@ fn empty_summary(length_m: f64) -> Summary {
         rejected_steps: 0,
         rhs_evals: 0,
         error: None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The trajectory's names come from the column table, are unique, carry an SI unit suffix,
+    /// and each column's values follow its name: a run's `length_m` column ends at the
+    /// summary's final length and `t_s` at its end time.
+    #[test]
+    fn trajectory_columns_are_named_from_one_table() {
+        let tr = Trajectory::new(3);
+        assert_eq!(tr.names.len(), TRAJECTORY_COLUMNS.len() + 3);
+        let mut seen = std::collections::HashSet::new();
+        for n in &tr.names {
+            assert!(seen.insert(n.clone()), "duplicate column {n}");
+            let unit_ok = ["_s", "_m", "_rad", "_n", "_n_s", "_m_per_s", "_rad_per_s"]
+                .iter()
+                .any(|u| n.ends_with(u));
+            assert!(unit_ok, "column {n} has no unit suffix");
+        }
+        let mut p = Params::paper_thrust();
+        p.events.time_limit_s = 2000.0;
+        let opts = RunOptions {
+            sample_interval_s: Some(500.0),
+            ..RunOptions::default()
+        };
+        let (s, tr) = simulate(&p, &opts).expect("valid preset");
+        let tr = tr.expect("trajectory asked for");
+        let last = |name: &str| *tr.column(name).and_then(|c| c.last()).expect("column");
+        assert_eq!(last("length_m"), s.final_length_m);
+        assert_eq!(last("t_s"), s.end_time_s);
+        assert_eq!(last("impulse_total_n_s"), s.total_impulse_n_s);
     }
 }
