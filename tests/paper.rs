@@ -56,6 +56,7 @@ fn run_traj(p: &Params, dt: f64) -> (Summary, Trajectory) {
         &RunOptions {
             sample_interval_s: Some(dt),
             wall_limit_s: None,
+            cancel: None,
         },
     )
     .expect("preset validates");

@@ -34,6 +34,7 @@ fn run(p: &Params, dt: f64) -> Trajectory {
         &RunOptions {
             sample_interval_s: Some(dt),
             wall_limit_s: None,
+            cancel: None,
         },
     )
     .unwrap();
@@ -320,6 +321,7 @@ fn run_summary(p: &Params, dt: Option<f64>) -> (tether_core::Summary, Option<Tra
         &RunOptions {
             sample_interval_s: dt,
             wall_limit_s: None,
+            cancel: None,
         },
     )
     .unwrap();

@@ -17,4 +17,7 @@ pub use model::{Latches, Model, Outputs};
 pub use outcome::{outcomes_help, outcomes_markdown, OUTCOMES};
 pub use params::TetherEndAction;
 pub use params::{ParamError, Params, Preset, PRESETS};
-pub use simulate::{run_model, simulate, Event, Outcome, RowKind, RunOptions, Summary, Trajectory};
+pub use simulate::{
+    check_trajectory_size, run_model, simulate, Event, Outcome, RowKind, RunOptions, Summary,
+    Trajectory, DEFAULT_WALL_LIMIT_S, MAX_TRAJECTORY_SAMPLES,
+};

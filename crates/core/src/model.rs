@@ -241,6 +241,11 @@ impl Model {
         self.nu + 4
     }
 
+    /// Index of α̇ in the state vector (β̇ follows).
+    pub fn i_alpha_rate(&self) -> usize {
+        2 * self.nu + 4
+    }
+
     /// Stretched distance from the drum exit to the satellite, y(L) = ℓ + Σ qᵢ sin γᵢ [m].
     pub fn satellite_distance_m(&self, y: &[f64]) -> f64 {
         let mut d = y[0];
@@ -376,6 +381,50 @@ impl Model {
             }
         }
         y
+    }
+
+    /// Which constraint of the initial state is violated, if one is: the satellite below the
+    /// Earth's surface, a non-finite initial state (a static modal start that did not
+    /// converge), or the first non-finite output or rate of change at t = 0, by name.
+    pub fn initial_state_problem(&self) -> Option<String> {
+        let p = &self.params;
+        let y = self.initial_state();
+        // The rigid tether's satellite (modal coordinates 1..=ν zero): a static modal start
+        // computed below the ground is itself non-finite.
+        let mut rigid = y.clone();
+        rigid[1..self.i_alpha()].fill(0.0);
+        let altitude_m = self.satellite_altitude_m(&rigid);
+        if !(altitude_m >= 0.0) {
+            return Some(format!(
+                "the satellite starts at altitude {altitude_m:.0} m, below the Earth's surface \
+                 (orbit.altitude_m = {}, initial.length_m = {}, initial.alpha_rad = {}, \
+                 initial.beta_rad = {})",
+                p.orbit.altitude_m, p.initial.length_m, p.initial.alpha_rad, p.initial.beta_rad
+            ));
+        }
+        if y.iter().any(|v| !v.is_finite()) {
+            return Some("the initial modal coordinates are not finite".into());
+        }
+        let mut dy = vec![0.0; self.dim()];
+        let mut out = Outputs::default();
+        self.evaluate(0.0, &y, &Latches::default(), &mut dy, &mut out, None);
+        let outputs = [
+            ("tension at the drum exit [N]", out.tension_exit_n),
+            ("tension at the satellite [N]", out.tension_sat_n),
+            ("in-plane thrust [N]", out.thrust_inplane_n),
+            ("out-of-plane thrust [N]", out.thrust_outofplane_n),
+            ("axial thrust [N]", out.thrust_axial_n),
+            ("drum force [N]", out.drum_force_n),
+            ("alpha acceleration [rad/s2]", dy[self.i_alpha_rate()]),
+            ("beta acceleration [rad/s2]", dy[self.i_alpha_rate() + 1]),
+            ("reel acceleration [m/s2]", dy[self.i_reel_rate()]),
+        ];
+        if let Some((name, v)) = outputs.iter().find(|(_, v)| !v.is_finite()) {
+            return Some(format!("the {name} is {v} at t = 0"));
+        }
+        dy.iter()
+            .position(|v| !v.is_finite())
+            .map(|i| format!("the rate of change of state component {i} is not finite at t = 0"))
     }
 
     /// Non-elastic generalized forces on the modal coordinates (for the static start).

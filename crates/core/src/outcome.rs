@@ -20,10 +20,11 @@ pub enum Outcome {
     AltitudeFloor,
     /// The tension at either end exceeded `tether.breaking_load_n`.
     TetherBroken,
-    /// `events.time_limit_s` reached first.
+    /// `events.time_limit_s` reached first, or the run's budget (`solver.max_steps` steps or
+    /// the wall-clock limit) ran out; the error text says which budget.
     Timeout,
-    /// Numerical failure (non-finite state, step size underflow, step budget, wall-clock
-    /// limit), or a study case that could not start.
+    /// Numerical failure (non-finite state, step size underflow), a cancelled run, or a study
+    /// case that could not start.
     Failed,
 }
 
@@ -76,13 +77,14 @@ pub const OUTCOMES: &[OutcomeDoc] = &[
     },
     OutcomeDoc {
         outcome: Outcome::Timeout,
-        ends: "events.time_limit_s was reached first",
+        ends: "events.time_limit_s was reached first, or the run's budget ran out \
+               (solver.max_steps steps or the wall-clock limit; the error says which)",
         null_columns: NULL_UNLESS_COMPLETED,
     },
     OutcomeDoc {
         outcome: Outcome::Failed,
-        ends: "a numerical failure (non-finite state, step-size underflow, step budget, \
-               wall-clock limit); in a study also a case whose parameters are invalid",
+        ends: "a numerical failure (non-finite state, step-size underflow) or a cancelled \
+               run; in a study also a case whose parameters are invalid",
         null_columns: "retrieval_time_s; a case that could not start has every result column \
                        null but outcome and error",
     },

@@ -10,6 +10,8 @@ use crate::ode::{self, AnyStepper, OdeSystem, SplitSystem, Stepper, StepperOptio
 pub use crate::outcome::Outcome;
 use crate::params::{ParamError, Params, TetherEndAction};
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 /// Summary of one retrieval. Times in s, lengths in m, impulses in N·s, tensions in N.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -215,14 +217,33 @@ impl Trajectory {
 }
 
 /// Options of one run besides the parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct RunOptions {
     /// Record a trajectory sampled at this interval [s] (plus every event); None: no trajectory.
+    /// At most [`MAX_TRAJECTORY_SAMPLES`] samples over `events.time_limit_s`.
     pub sample_interval_s: Option<f64>,
-    /// Wall-clock budget [s]: a run still going after it ends as `failed` with an error text.
-    /// Checked every 256 steps. None: no limit (the run is then fully deterministic).
+    /// Wall-clock budget [s]: a run still going after it ends as `timeout` with an error text
+    /// saying so. Checked every [`WALL_CHECK_STEPS`] steps. None: no limit (the run is then
+    /// fully deterministic). The runner's default is [`DEFAULT_WALL_LIMIT_S`].
     pub wall_limit_s: Option<f64>,
+    /// Cancellation: once the flag is set, the run stops at its next step and ends as
+    /// `failed` with the error "cancelled". Checked every step.
+    pub cancel: Option<Arc<AtomicBool>>,
 }
+
+/// Default per-run wall-clock limit of the runner (`tether simulate`, a study case) [s]. A run
+/// within the default step budget (`solver.max_steps` = 5e6 attempts, a few µs each) ends well
+/// before it, so with default solver settings results stay deterministic; the limit ends runs
+/// whose step budget was raised or whose steps are pathologically expensive.
+pub const DEFAULT_WALL_LIMIT_S: f64 = 600.0;
+
+/// Steps between two reads of the clock for the wall-clock limit.
+pub const WALL_CHECK_STEPS: u32 = 64;
+
+/// Largest trajectory a run records, in samples over `events.time_limit_s`
+/// (`time_limit_s / sample_interval_s`): a history is held in memory until its run ends, at
+/// about 8 B × 30 columns per sample, so this bounds one history to about 0.25 GB.
+pub const MAX_TRAJECTORY_SAMPLES: f64 = 1e6;
 
 /// The model as an ODE system in scaled variables (so one absolute tolerance fits all
 /// components): physical = scale ⊙ internal; angle rates are scaled by ω.
@@ -433,6 +454,39 @@ pub enum SimulateError {
     /// A parameter is out of range.
     #[error(transparent)]
     Param(#[from] ParamError),
+    /// The requested trajectory would exceed [`MAX_TRAJECTORY_SAMPLES`].
+    #[error(
+        "a trajectory sampled every {sample_interval_s} s over events.time_limit_s = \
+         {time_limit_s} s has up to {samples:.3e} samples: expected at most \
+         {MAX_TRAJECTORY_SAMPLES:e} (a sample interval >= {min_interval_s:.3e} s)"
+    )]
+    TrajectoryTooLarge {
+        /// Requested interval [s].
+        sample_interval_s: f64,
+        /// Simulated-time limit [s].
+        time_limit_s: f64,
+        /// Samples it would take.
+        samples: f64,
+        /// Smallest interval allowed [s].
+        min_interval_s: f64,
+    },
+}
+
+/// Refuses a trajectory of more than [`MAX_TRAJECTORY_SAMPLES`] samples.
+pub fn check_trajectory_size(
+    time_limit_s: f64,
+    sample_interval_s: f64,
+) -> Result<(), SimulateError> {
+    let samples = time_limit_s / sample_interval_s;
+    if samples.is_nan() || samples > MAX_TRAJECTORY_SAMPLES {
+        return Err(SimulateError::TrajectoryTooLarge {
+            sample_interval_s,
+            time_limit_s,
+            samples,
+            min_interval_s: time_limit_s / MAX_TRAJECTORY_SAMPLES,
+        });
+    }
+    Ok(())
 }
 
 /// The located events. Each has an event function g ([`event_values`]); the event is a
@@ -605,6 +659,9 @@ pub fn simulate(
     opts: &RunOptions,
 ) -> Result<(Summary, Option<Trajectory>), SimulateError> {
     params.validate()?;
+    if let Some(dt) = opts.sample_interval_s {
+        check_trajectory_size(params.events.time_limit_s, dt)?;
+    }
     let model = Model::new(params);
     Ok(run_model(&model, opts))
 }
@@ -616,21 +673,36 @@ pub fn run_model(model: &Model, opts: &RunOptions) -> (Summary, Option<Trajector
     let wall_start = std::time::Instant::now();
     let mut steps_since_check = 0u32;
     while terminal.is_none() {
+        if opts
+            .cancel
+            .as_ref()
+            .is_some_and(|c| c.load(Ordering::Relaxed))
+        {
+            d.fail(d.t, format!("cancelled at t = {} s", d.t));
+            break;
+        }
         if let Some(limit) = opts.wall_limit_s {
             steps_since_check += 1;
-            if steps_since_check >= 256 {
+            if steps_since_check >= WALL_CHECK_STEPS {
                 steps_since_check = 0;
                 if wall_start.elapsed().as_secs_f64() > limit {
                     let msg = format!("wall-clock limit of {limit} s reached at t = {} s", d.t);
-                    d.fail(d.t, msg);
+                    d.out_of_budget(msg);
                     break;
                 }
             }
         }
         match d.stepper.step(&mut d.sys, model.params.events.time_limit_s) {
             Ok(()) => terminal = d.after_step(),
+            Err(ode::OdeError::TooManySteps { t, max_steps }) => {
+                d.out_of_budget(format!(
+                    "step budget solver.max_steps = {max_steps} used up at t = {t} s"
+                ));
+                break;
+            }
             Err(e) => {
-                d.fail(d.t, e.to_string());
+                let msg = d.explain_failure(e.to_string(), d.t == 0.0);
+                d.fail(d.t, msg);
                 break;
             }
         }
@@ -775,6 +847,25 @@ impl<'m> Driver<'m> {
         u1 > 0.0 || (u1 == 0.0 && dy[iu] >= 0.0)
     }
 
+    /// Ends the run as `timeout` because its wall-clock or step budget ran out.
+    fn out_of_budget(&mut self, msg: String) {
+        self.summary.outcome = Outcome::Timeout;
+        self.summary.error = Some(msg);
+        self.summary.end_time_s = self.t;
+    }
+
+    /// A failure message, with the violated constraint of the initial state when the run
+    /// fails before its first accepted step.
+    fn explain_failure(&self, msg: String, at_start: bool) -> String {
+        if !at_start {
+            return msg;
+        }
+        match self.model.initial_state_problem() {
+            Some(why) => format!("{msg}: the initial state is not usable: {why}"),
+            None => msg,
+        }
+    }
+
     fn fail(&mut self, t: f64, msg: String) {
         self.summary.outcome = Outcome::Failed;
         self.summary.error = Some(msg);
@@ -795,7 +886,8 @@ impl<'m> Driver<'m> {
         self.yi
             .copy_from_slice(Stepper::<ScaledSystem>::y(&self.stepper));
         if self.yi.iter().any(|v| !v.is_finite()) {
-            self.fail(b, format!("non-finite state at t = {b} s"));
+            let msg = self.explain_failure(format!("non-finite state at t = {b} s"), a == 0.0);
+            self.fail(b, msg);
             return None;
         }
         // The midpoint first, so that the step end (evaluated by the stepper itself) is still

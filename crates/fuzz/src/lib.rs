@@ -104,8 +104,29 @@ pub fn campaign(target: Target, seed: u64, executions: u64, max_findings: usize)
     report
 }
 
-/// Silences the default panic message while fuzzing: panics are caught and reported as
-/// findings instead.
+thread_local! {
+    /// True while this thread runs a target (whose panics are findings, not messages).
+    static IN_TARGET: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f` with panic messages silenced on this thread (see [`quiet_panics`]).
+pub(crate) fn in_target<T>(f: impl FnOnce() -> T) -> T {
+    IN_TARGET.with(|c| c.set(true));
+    let r = f();
+    IN_TARGET.with(|c| c.set(false));
+    r
+}
+
+/// Silences the panic message of a panic inside a target, which is caught and reported as a
+/// finding; any other panic (a failing assertion of a test) still prints as usual.
 pub fn quiet_panics() {
-    std::panic::set_hook(Box::new(|_| {}));
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !IN_TARGET.with(|c| c.get()) {
+                previous(info);
+            }
+        }));
+    });
 }

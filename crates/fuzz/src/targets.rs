@@ -4,11 +4,10 @@
 
 use crate::RUN_WALL_LIMIT_S;
 use bytes::Bytes;
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use tether_core::{Params, RunOptions};
 use tether_runner::config;
-use tether_runner::study::dataset::batch_rows;
+use tether_runner::study::dataset::{batch_rows, read_parquet};
 use tether_runner::study::spec::Study;
 
 /// What is fuzzed.
@@ -74,11 +73,13 @@ pub enum Verdict {
 
 /// Runs one input through a target; `simulate` also runs a case of an accepted input.
 pub fn run_one(target: Target, input: &[u8], simulate: bool) -> Verdict {
-    let outcome = catch_unwind(AssertUnwindSafe(|| match target {
-        Target::Spec => spec(input, simulate),
-        Target::Params => params(input, simulate),
-        Target::Parquet => parquet(input),
-    }));
+    let outcome = crate::in_target(|| {
+        catch_unwind(AssertUnwindSafe(|| match target {
+            Target::Spec => spec(input, simulate),
+            Target::Params => params(input, simulate),
+            Target::Parquet => parquet(input),
+        }))
+    });
     outcome.unwrap_or_else(|payload| {
         let msg = payload
             .downcast_ref::<String>()
@@ -166,25 +167,19 @@ fn run_bounded(p: &Params) {
     let opts = RunOptions {
         sample_interval_s: None,
         wall_limit_s: Some(RUN_WALL_LIMIT_S),
+        cancel: None,
     };
     let _ = tether_core::simulate(p, &opts);
 }
 
+/// The runner's reader ([`read_parquet`], used by `summarize`, `rerun`, `merge` and the
+/// integrity scan) on a mutated part file: an error is fine, a panic is not.
 fn parquet(input: &[u8]) -> Verdict {
-    let Ok(builder) = ParquetRecordBatchReaderBuilder::try_new(Bytes::copy_from_slice(input))
-    else {
+    let Ok(batches) = read_parquet(Bytes::copy_from_slice(input), "fuzz.parquet", None) else {
         return Verdict::Rejected;
     };
-    let Ok(reader) = builder.with_batch_size(8192).build() else {
-        return Verdict::Rejected;
-    };
-    for batch in reader {
-        match batch {
-            Ok(b) => {
-                let _ = batch_rows(&b);
-            }
-            Err(_) => return Verdict::Rejected,
-        }
+    for b in &batches {
+        let _ = batch_rows(b);
     }
     Verdict::Accepted { simulated: false }
 }

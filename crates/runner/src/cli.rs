@@ -66,6 +66,10 @@ pub struct SimulateArgs {
     /// Trajectory sample interval [s] (events are always recorded).
     #[arg(long, value_name = "SECONDS", default_value_t = 60.0)]
     pub sample_interval: f64,
+    /// Wall-clock limit of the run [s]; a run still going then ends as `timeout` (the step
+    /// budget is `solver.max_steps`).
+    #[arg(long, value_name = "SECONDS", default_value_t = tether_core::DEFAULT_WALL_LIMIT_S)]
+    pub wall_limit: f64,
 }
 
 /// Parses the command line and runs it.
@@ -123,9 +127,21 @@ fn simulate(a: SimulateArgs) -> Result<()> {
             }
         }
     }
+    if !(a.wall_limit.is_finite() && a.wall_limit > 0.0) {
+        return Err(InputError(format!(
+            "--wall-limit {}: expected a positive number of seconds",
+            a.wall_limit
+        ))
+        .into());
+    }
+    if a.trajectory.is_some() {
+        tether_core::check_trajectory_size(p.events.time_limit_s, a.sample_interval)
+            .map_err(|e| InputError(format!("--sample-interval: {e}")))?;
+    }
     let opts = RunOptions {
         sample_interval_s: a.trajectory.as_ref().map(|_| a.sample_interval),
-        wall_limit_s: None,
+        wall_limit_s: Some(a.wall_limit),
+        cancel: None,
     };
     let start = Instant::now();
     let (summary, traj) = tether_core::simulate(&p, &opts).context("cannot start the run")?;

@@ -62,6 +62,14 @@ pub enum ConfigError {
         /// The argument.
         arg: String,
     },
+    /// The same key given twice (e.g. as `"a.b" = ...` and as `[a] b = ...`).
+    #[error("{origin}: parameter `{key}` is given twice (as a dotted key and in a table?): expected each key once")]
+    DuplicateKey {
+        /// File or `--set`.
+        origin: String,
+        /// Dotted key.
+        key: String,
+    },
     /// Out-of-range value.
     #[error("{origin}: {err}")]
     Invalid {
@@ -211,6 +219,12 @@ fn suggest(key: &str, known: &[String]) -> String {
     }
 }
 
+/// Every dotted parameter key (computed once: `set_key` runs for every input of every case).
+fn known_keys() -> &'static [String] {
+    static KEYS: std::sync::OnceLock<Vec<String>> = std::sync::OnceLock::new();
+    KEYS.get_or_init(|| leaf_keys(&to_table(&Params::default())))
+}
+
 /// Sets one dotted key in a parameter table, checking that the key exists and the type fits.
 /// Integers are accepted for real-valued keys.
 pub fn set_key(
@@ -219,12 +233,12 @@ pub fn set_key(
     value: toml::Value,
     origin: &str,
 ) -> Result<(), ConfigError> {
-    let known = leaf_keys(&to_table(&Params::default()));
+    let known = known_keys();
     if !known.iter().any(|k| k == key) {
         return Err(ConfigError::UnknownKey {
             origin: origin.into(),
             key: key.into(),
-            hint: suggest(key, &known),
+            hint: suggest(key, known),
         });
     }
     let slot = lookup_mut(t, key).ok_or_else(|| ConfigError::UnknownKey {
@@ -278,7 +292,8 @@ pub fn parse_value(text: &str) -> toml::Value {
     }
 }
 
-/// Applies every leaf of `overrides` (a possibly partial parameter tree) onto `base`.
+/// Applies every leaf of `overrides` (a possibly partial parameter tree) onto `base`. A key
+/// may be given once, however spelled (`"a.b" = 1` and `[a] b = 2` name the same key).
 pub fn apply_table(
     base: &mut toml::Table,
     overrides: &toml::Table,
@@ -289,6 +304,7 @@ pub fn apply_table(
         t: &toml::Table,
         base: &mut toml::Table,
         origin: &str,
+        seen: &mut std::collections::BTreeSet<String>,
     ) -> Result<(), ConfigError> {
         for (k, v) in t {
             let key = if prefix.is_empty() {
@@ -306,14 +322,22 @@ pub fn apply_table(
                             key,
                         });
                     }
-                    walk(&key, sub, base, origin)?
+                    walk(&key, sub, base, origin, seen)?
                 }
-                _ => set_key(base, &key, v.clone(), origin)?,
+                _ => {
+                    if !seen.insert(key.clone()) {
+                        return Err(ConfigError::DuplicateKey {
+                            origin: origin.into(),
+                            key,
+                        });
+                    }
+                    set_key(base, &key, v.clone(), origin)?
+                }
             }
         }
         Ok(())
     }
-    walk("", overrides, base, origin)
+    walk("", overrides, base, origin, &mut Default::default())
 }
 
 /// Converts a complete table into validated parameters.

@@ -132,6 +132,7 @@ mod tests {
             &tether_core::RunOptions {
                 sample_interval_s: Some(100.0),
                 wall_limit_s: None,
+                cancel: None,
             },
         )
         .unwrap();

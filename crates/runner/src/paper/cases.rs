@@ -11,6 +11,7 @@ pub(super) fn run_traj(p: &Params, dt: f64) -> Result<(Summary, Trajectory)> {
         &RunOptions {
             sample_interval_s: Some(dt),
             wall_limit_s: None,
+            cancel: None,
         },
     )
     .context("a paper case does not validate")?;

@@ -456,8 +456,40 @@ pub fn list_parts(dir: &Path) -> Result<Vec<(u64, PathBuf)>> {
 pub fn read_file(path: &Path, columns: Option<&[&str]>) -> Result<Vec<RecordBatch>> {
     let f =
         std::fs::File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
-    let mut b = ParquetRecordBatchReaderBuilder::try_new(f)
-        .with_context(|| format!("{}: not a Parquet file", path.display()))?;
+    read_parquet(f, &path.display().to_string(), columns)
+}
+
+/// As [`read_file`] from any Parquet source; `origin` names it in errors. Corrupt data is an
+/// error, never a panic: the decoder's own panics on malformed pages are caught and reported
+/// as a corrupt file (bad input, exit code 2).
+pub fn read_parquet<R: parquet::file::reader::ChunkReader + 'static>(
+    data: R,
+    origin: &str,
+    columns: Option<&[&str]>,
+) -> Result<Vec<RecordBatch>> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        decode(data, origin, columns)
+    }))
+    .unwrap_or_else(|p| {
+        let msg = p
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_default();
+        Err(crate::InputError(format!(
+            "{origin}: corrupt Parquet data: the decoder failed ({msg})"
+        ))
+        .into())
+    })
+}
+
+fn decode<R: parquet::file::reader::ChunkReader + 'static>(
+    data: R,
+    origin: &str,
+    columns: Option<&[&str]>,
+) -> Result<Vec<RecordBatch>> {
+    let mut b = ParquetRecordBatchReaderBuilder::try_new(data)
+        .with_context(|| format!("{origin}: not a Parquet file"))?;
     if let Some(cols) = columns {
         let schema = b.schema().clone();
         let idx: Vec<usize> = cols
@@ -470,7 +502,7 @@ pub fn read_file(path: &Path, columns: Option<&[&str]>) -> Result<Vec<RecordBatc
     let reader = b.with_batch_size(8192).build()?;
     let mut out = Vec::new();
     for batch in reader {
-        out.push(batch.with_context(|| format!("{}: cannot read", path.display()))?);
+        out.push(batch.with_context(|| format!("{origin}: cannot read"))?);
     }
     Ok(out)
 }

@@ -101,11 +101,28 @@ fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
 /// Runs case `id` of a study; `force_traj` records its history whatever the retention policy.
 /// Panics are caught: the case becomes a `failed` row.
 pub fn run_case(study: &Study, id: u64, force_traj: bool) -> CaseResult {
+    run_case_cancellable(study, id, force_traj, None)
+}
+
+/// [`run_case`] that stops within a step once `cancel` is set (its row then says "cancelled"
+/// and must not be recorded). The wall-clock limit is `study.wall_limit_s`, by default
+/// [`tether_core::DEFAULT_WALL_LIMIT_S`].
+pub fn run_case_cancellable(
+    study: &Study,
+    id: u64,
+    force_traj: bool,
+    cancel: Option<Arc<AtomicBool>>,
+) -> CaseResult {
     let inputs = study.case(id);
     let record = force_traj || study.retention().record(id);
     let opts = RunOptions {
         sample_interval_s: record.then(|| study.sample_interval_s()),
-        wall_limit_s: study.wall_limit_s(),
+        wall_limit_s: Some(
+            study
+                .wall_limit_s()
+                .unwrap_or(tether_core::DEFAULT_WALL_LIMIT_S),
+        ),
+        cancel,
     };
     let (summary, traj, error) = match &inputs.params {
         Err(e) => (None, None, Some(format!("invalid parameters: {e}"))),
@@ -317,7 +334,7 @@ fn execute(
         .build()?;
     let claimer = Claimer::new(layout, study, scope);
     let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
-    let stop = &*signals.stop;
+    let stop = &signals.stop;
     let (tx, rx) = mpsc::sync_channel::<Msg>(4 * cfg.threads + 64);
     std::thread::scope(|sc| {
         let writer = sc.spawn(|| {
@@ -358,12 +375,14 @@ fn execute(
     })
 }
 
-/// One worker thread: claim, run, send, until done or stopped.
+/// One worker thread: claim, run, send, until done or stopped. `stop` also cancels the case
+/// in flight; a case that ends after it was set is not sent (it may be cut short, and is run
+/// again by the next worker).
 fn work(
     study: &Study,
     claimer: &Claimer,
     tx: &mpsc::SyncSender<Msg>,
-    stop: &AtomicBool,
+    stop: &Arc<AtomicBool>,
     failure: &Mutex<Option<anyhow::Error>>,
 ) {
     while !stop.load(Ordering::SeqCst) {
@@ -372,10 +391,8 @@ fn work(
         });
         match next {
             Ok(Next::Case(id)) => {
-                if tx
-                    .send(Msg::Case(Box::new(run_case(study, id, false))))
-                    .is_err()
-                {
+                let result = run_case_cancellable(study, id, false, Some(Arc::clone(stop)));
+                if stop.load(Ordering::SeqCst) || tx.send(Msg::Case(Box::new(result))).is_err() {
                     break;
                 }
             }

@@ -185,6 +185,11 @@ pub fn run(cmd: StudyCmd) -> anyhow::Result<()> {
     match cmd {
         StudyCmd::Run(a) => {
             let study = load(a.spec.as_deref())?;
+            if !a.quiet {
+                for w in study.warnings() {
+                    eprintln!("warning: {w}");
+                }
+            }
             let threads = threads(a.threads, &|k| std::env::var(k).ok())?;
             let shard = match a.shard.as_deref() {
                 Some(s) => Some(exec::Shard::parse(s, "--shard")?),
@@ -208,6 +213,9 @@ pub fn run(cmd: StudyCmd) -> anyhow::Result<()> {
         StudyCmd::Check { spec } => {
             let s = Study::from_file(&spec)?;
             crate::outln!("{}: study `{}` is valid", spec.display(), s.name());
+            for w in s.warnings() {
+                eprintln!("warning: {w}");
+            }
             if !s.description().is_empty() {
                 crate::outln!(
                     "  question: {}",

@@ -269,10 +269,18 @@ pub struct Study {
     max_modes: usize,
     canonical: String,
     hash: String,
+    warnings: Vec<String>,
 }
 
 /// Largest number of cases of one study.
 pub const MAX_CASES: u64 = 1 << 40;
+
+/// Most values of one sweep axis (each is validated as a parameter value; more than this is a
+/// job for `[sample]`).
+pub const MAX_AXIS_VALUES: u64 = 10_000;
+
+/// Longest study name (a directory name; file systems allow 255 bytes).
+pub const MAX_NAME_LEN: usize = 100;
 
 fn bad(origin: &str, key: &str, msg: impl std::fmt::Display) -> anyhow::Error {
     InputError(format!("{origin}: `{key}`: {msg}")).into()
@@ -304,23 +312,98 @@ fn kind_of(v: &toml::Value) -> ValueKind {
     }
 }
 
-/// Flattens a nested table into (dotted key, leaf) pairs; `is_leaf` decides which tables are leaves.
+/// Flattens a nested table into (dotted key, leaf) pairs; `is_leaf` decides which tables are
+/// leaves. Returns the first key that occurs twice, however spelled (`"a.b" = ...` beside
+/// `[x.a] b = ...`), as an error.
 fn flatten(
     prefix: &str,
     t: &toml::Table,
     is_leaf: &dyn Fn(&toml::Table) -> bool,
     out: &mut Vec<(String, toml::Value)>,
-) {
-    for (k, v) in t {
-        let key = if prefix.is_empty() {
-            k.clone()
-        } else {
-            format!("{prefix}.{k}")
-        };
-        match v {
-            toml::Value::Table(sub) if !is_leaf(sub) => flatten(&key, sub, is_leaf, out),
-            _ => out.push((key, v.clone())),
+) -> Result<(), String> {
+    fn walk(
+        prefix: &str,
+        t: &toml::Table,
+        is_leaf: &dyn Fn(&toml::Table) -> bool,
+        out: &mut Vec<(String, toml::Value)>,
+    ) {
+        for (k, v) in t {
+            let key = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
+            match v {
+                toml::Value::Table(sub) if !is_leaf(sub) => walk(&key, sub, is_leaf, out),
+                _ => out.push((key, v.clone())),
+            }
         }
+    }
+    walk(prefix, t, is_leaf, out);
+    let mut seen = BTreeSet::new();
+    match out.iter().find(|(k, _)| !seen.insert(k.as_str())) {
+        Some((k, _)) => Err(k.clone()),
+        None => Ok(()),
+    }
+}
+
+/// The error for a key given twice in `section`.
+fn duplicate(origin: &str, section: &str, key: &str) -> anyhow::Error {
+    bad(
+        origin,
+        &format!("{section}.{key}"),
+        "given twice (as a quoted dotted key and in a table?): expected each key once",
+    )
+}
+
+/// Checks a study name: a plain file name (it names the default output directory
+/// `runs/NAME`), so no path separators, no leading `.` (which also excludes `.` and `..`), at
+/// most [`MAX_NAME_LEN`] characters.
+fn check_name(origin: &str, name: &str) -> anyhow::Result<()> {
+    let plain = !name.is_empty()
+        && name.len() <= MAX_NAME_LEN
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
+    if plain {
+        return Ok(());
+    }
+    Err(bad(
+        origin,
+        "study.name",
+        format!(
+            "{name:?}: expected a plain file name of at most {MAX_NAME_LEN} letters, digits, \
+             `-`, `_` or `.`, not starting with `.`"
+        ),
+    ))
+}
+
+/// `text` with every control character except line feed and tab written as a Rust-style
+/// escape (`\r`, `\u{0}`), so that it can go into a TOML comment.
+fn escape_controls(text: &str) -> String {
+    text.chars()
+        .map(|c| {
+            if c.is_control() && c != '\n' && c != '\t' {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
+/// The number of values of a sweep axis as written, without building them (so that an
+/// oversize sweep is refused in time proportional to the number of axes).
+fn axis_len(v: &toml::Value) -> u64 {
+    match v {
+        toml::Value::Array(a) => a.len() as u64,
+        toml::Value::Table(t) => match (t.get("values"), t.get("steps")) {
+            (Some(toml::Value::Array(a)), _) => a.len() as u64,
+            (_, Some(toml::Value::Integer(n))) => (*n).max(1) as u64,
+            _ => 1,
+        },
+        _ => 1,
     }
 }
 
@@ -405,17 +488,7 @@ impl Study {
     ) -> anyhow::Result<Study> {
         let s = &raw.study;
         let name = s.name.clone().unwrap_or_else(|| default_name.to_string());
-        if name.is_empty()
-            || !name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
-        {
-            return Err(bad(
-                origin,
-                "study.name",
-                format!("{name:?}: expected letters, digits, `-`, `_` or `.`"),
-            ));
-        }
+        check_name(origin, &name)?;
         let design = s.design.unwrap_or(Design::MonteCarlo);
 
         // Base parameters.
@@ -447,7 +520,18 @@ impl Study {
                     || t.contains_key("steps")
             },
             &mut leaves,
-        );
+        )
+        .map_err(|k| duplicate(origin, "sweep", &k))?;
+        let written_cells = leaves
+            .iter()
+            .try_fold(1u64, |n, (_, v)| n.checked_mul(axis_len(v)));
+        if written_cells.is_none_or(|c| c > MAX_CASES) {
+            return Err(bad(
+                origin,
+                "sweep",
+                format!("too many cells (more than {MAX_CASES})"),
+            ));
+        }
         for (key, v) in leaves {
             let k = format!("sweep.{key}");
             let values = match v {
@@ -462,8 +546,8 @@ impl Study {
                             if n == 0 || (n == 1 && a != b) {
                                 return Err(bad(origin, &format!("{k}.steps"), format!("{n}: expected at least 2 steps (1 only when from = to)")));
                             }
-                            if n > 100_000 {
-                                return Err(bad(origin, &format!("{k}.steps"), format!("{n}: expected at most 100000")));
+                            if n > MAX_AXIS_VALUES {
+                                return Err(bad(origin, &format!("{k}.steps"), format!("{n}: expected at most {MAX_AXIS_VALUES}")));
                             }
                             axis_values(a, b, n).into_iter().map(toml::Value::Float).collect()
                         }
@@ -475,6 +559,9 @@ impl Study {
             if values.is_empty() {
                 return Err(bad(origin, &k, "expected at least one value"));
             }
+            if values.len() as u64 > MAX_AXIS_VALUES {
+                return Err(bad(origin, &k, format!("{} values: expected at most {MAX_AXIS_VALUES} per axis (sample the key instead)", values.len())));
+            }
             for v in &values {
                 check_value(&base, &key, v, origin, &k)?;
             }
@@ -485,7 +572,8 @@ impl Study {
         // Sampled keys.
         let mut samples: Vec<(String, Dist)> = Vec::new();
         let mut leaves = Vec::new();
-        flatten("", &raw.sample, &|t| t.contains_key("dist"), &mut leaves);
+        flatten("", &raw.sample, &|t| t.contains_key("dist"), &mut leaves)
+            .map_err(|k| duplicate(origin, "sample", &k))?;
         for (key, v) in leaves {
             let k = format!("sample.{key}");
             if axes.iter().any(|(a, _)| a == &key) {
@@ -560,6 +648,10 @@ impl Study {
             samples.push((key, dist));
         }
         samples.sort_by(|a, b| a.0.cmp(&b.0));
+        let mut warnings: Vec<String> = samples
+            .iter()
+            .filter_map(|(key, dist)| mostly_invalid(&base, key, dist, origin))
+            .collect();
 
         // Counts.
         let has_sweep = !axes.is_empty();
@@ -636,6 +728,15 @@ impl Study {
                 ),
             ));
         }
+        if design == Design::Sobol && !replicates.is_power_of_two() {
+            let below = 1u64 << replicates.ilog2();
+            warnings.push(format!(
+                "{origin}: `{count_key}` = {replicates}: the Sobol' design is balanced only for a \
+                 power of two points (e.g. {below} or {}); other counts lose part of its \
+                 accuracy advantage over Monte Carlo",
+                below.saturating_mul(2)
+            ));
+        }
         let random = samples.iter().filter(|(_, d)| d.is_random()).count();
         if design == Design::Sobol && random > SOBOL_MAX_DIMS {
             return Err(bad(
@@ -654,6 +755,19 @@ impl Study {
                 origin,
                 "study.cases_per_part",
                 "0: expected at least 1",
+            ));
+        }
+        let parts = total.div_ceil(cases_per_part);
+        if parts > super::exec::MAX_PARTS {
+            return Err(bad(
+                origin,
+                "study.cases_per_part",
+                format!(
+                    "{cases_per_part}: {total} cases would need {parts} part files: expected at \
+                     most {} (raise study.cases_per_part to at least {}, or split the study)",
+                    super::exec::MAX_PARTS,
+                    total.div_ceil(super::exec::MAX_PARTS)
+                ),
             ));
         }
         let wall_limit_s = match s.wall_limit_s {
@@ -678,6 +792,11 @@ impl Study {
                 format!("{sample_interval_s}: expected a positive number of seconds"),
             ));
         }
+        let time_limit_s = lookup(&base, "events.time_limit_s")
+            .and_then(|v| v.as_float())
+            .unwrap_or(0.0);
+        tether_core::check_trajectory_size(time_limit_s, sample_interval_s)
+            .map_err(|e| bad(origin, "trajectories.sample_interval_s", e))?;
         if let Some(id) = tr.ids.iter().find(|id| **id >= total) {
             return Err(bad(
                 origin,
@@ -793,6 +912,7 @@ impl Study {
             max_modes: max_modes.clamp(1, 64) as usize,
             canonical,
             hash,
+            warnings,
         })
     }
 
@@ -873,12 +993,16 @@ impl Study {
     pub fn hash(&self) -> &str {
         &self.hash
     }
+    /// Legal inputs that are almost surely mistakes (printed by `study check` and `run`).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
 
     /// `study.toml` of a dataset: a header, then the canonical spec.
     pub fn study_toml(&self) -> String {
         let mut s = String::new();
         for line in self.description.lines() {
-            s.push_str(&format!("# {line}\n"));
+            s.push_str(&format!("# {}\n", escape_controls(line)));
         }
         s.push_str(&format!(
             "# tether study `{}` as run: self-contained (the base is the full parameter tree).\n# spec sha256 {} (of the text below this header)\n",
@@ -976,6 +1100,37 @@ fn check_value(
         return Err(bad(origin, spec_key, msg));
     }
     Ok(())
+}
+
+/// Probabilities at which [`mostly_invalid`] probes a distribution: the midpoints of 64 equal
+/// slices of probability.
+const PROBES: u32 = 64;
+
+/// A warning when most of a sampled key's probability mass lies outside the values its
+/// parameter accepts (every such draw becomes a `failed` row): probes the quantiles at the
+/// midpoints of [`PROBES`] equal slices of probability.
+fn mostly_invalid(base: &toml::Table, key: &str, dist: &Dist, origin: &str) -> Option<String> {
+    if !matches!(
+        dist,
+        Dist::Uniform { .. } | Dist::Normal { .. } | Dist::LogNormal { .. }
+    ) {
+        return None; // fixed values, choices and truncation bounds are checked one by one
+    }
+    let valid = (0..PROBES)
+        .filter(|i| {
+            let u = (f64::from(*i) + 0.5) / f64::from(PROBES);
+            check_value(base, key, &dist.quantile(u), origin, key).is_ok()
+        })
+        .count();
+    let invalid = 1.0 - valid as f64 / f64::from(PROBES);
+    (invalid > 0.5).then(|| {
+        format!(
+            "{origin}: `sample.{key}`: about {:.0} % of the draws lie outside the values the \
+             parameter accepts; each such case will be a `failed` row (narrow the distribution \
+             or use a truncated one)",
+            100.0 * invalid
+        )
+    })
 }
 
 fn to_dist(rd: RawDist, origin: &str, k: &str) -> anyhow::Result<Dist> {
