@@ -3,6 +3,8 @@
 
 #[path = "cli/cluster.rs"]
 mod cluster;
+#[path = "cli/hardening.rs"]
+mod hardening;
 #[path = "cli/simulate.rs"]
 mod simulate;
 #[path = "cli/study.rs"]
