@@ -6,14 +6,14 @@
 //! ```toml
 //! # What question the study answers (also in `description`).
 //! [study]
-//! name = "example"            # default: the file stem
+//! name = "example"            # default: the file stem; a plain file name (no `/`, no leading `.`)
 //! description = "..."
 //! seed = 1                    # study seed (u64)
 //! design = "latin_hypercube"  # monte_carlo (mc, default) | latin_hypercube (lhs) | sobol
 //! cases = 1000                # without [sweep]; with one: replicates = R per cell
 //! cases_per_part = 256        # optional: rows per part file (default ceil(N/16) in 16..=1024)
-//! wall_limit_s = 60           # optional per-case wall-clock limit (such cases are `failed`;
-//!                             # this makes rows depend on machine speed)
+//! wall_limit_s = 60           # per-case wall-clock limit, default 600 s (such cases end as
+//!                             # `timeout`; only a case that hits it depends on machine speed)
 //!
 //! [base]
 //! preset = "paper-thrust"     # or config = "params.toml" (relative to the spec); default paper-thrust
@@ -28,12 +28,13 @@
 //! "tether.modes" = { dist = "choice", values = [2, 3, 4], weights = [1, 2, 1] }
 //! "thrusters.zeta" = 10.0     # fixed (same as { dist = "fixed", value = 10.0 }), recorded as a column
 //!
-//! [sweep]                     # grid axes (cartesian product; the last key in sorted order varies fastest)
+//! [sweep]                     # grid axes (cartesian product; the last key in sorted order varies fastest;
+//!                             # at most 10000 values per axis, 2^40 cases in all)
 //! "thrusters.inplane_threshold_rad" = [-0.25, -0.35, -0.45]
 //! "thrusters.outofplane_threshold_rad" = { from = 0.25, to = 0.45, steps = 3 }
 //!
 //! [trajectories]              # retention of time histories (union of the rules; default none)
-//! sample_interval_s = 60
+//! sample_interval_s = 60      # at most 1e6 samples over events.time_limit_s
 //! first = 5                   # case ids 0..5
 //! ids = [17, 42]
 //! failed = true
@@ -46,7 +47,10 @@
 //! (Monte Carlo, LHS; for Sobol' the dimension of a key is its rank among the sampled keys).
 //! Values that violate a parameter's range are rejected when the spec is checked if they are
 //! certain (fixed values, choices, bounds, means); tail draws of an unbounded distribution that
-//! leave the range make `failed` rows with the range error (use `truncated_normal`).
+//! leave the range make `failed` rows with the range error (use `truncated_normal`); `check`
+//! warns when more than half of a distribution's probability lies outside the range, and when a
+//! Sobol' count is not a power of two. A key may be given once, however spelled (`"a.b" = ...`
+//! and `[sample.a] b = ...` are the same key).
 //!
 //! # Dataset
 //!
