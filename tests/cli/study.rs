@@ -379,8 +379,9 @@ fn resume_after_sigkill_and_sigterm_gives_the_uninterrupted_rows() {
 #[test]
 fn failing_cases_are_isolated_rows() {
     let t = tempfile::tempdir().unwrap();
-    // Some cases get a 20-step budget (integrator failure); some draw a positive in-plane
-    // threshold (out of range: the case cannot start). The study goes on.
+    // Some cases get a 20-step budget (they end as `timeout`, the error naming the budget);
+    // some draw a positive in-plane threshold (out of range: the case cannot start, `failed`).
+    // The study goes on.
     let text = TINY.replace(
         "[trajectories]",
         "\"solver.max_steps\" = { dist = \"choice\", values = [20, 5000000] }\n\"thrusters.inplane_threshold_rad\" = { dist = \"normal\", mean = -0.05, std = 0.06 }\n\n[trajectories]\nfailed = true",
@@ -396,7 +397,15 @@ fn failing_cases_are_isolated_rows() {
         .iter()
         .filter(|r| r[o] == Cell::S("failed".into()))
         .collect();
-    let budget = failed.iter().filter(|r| r[steps] != Cell::Null).count();
+    let out_of_budget = |r: &&Vec<Cell>| {
+        r[o] == Cell::S("timeout".into())
+            && matches!(&r[e], Cell::S(t) if t.contains("solver.max_steps = 20"))
+    };
+    let budget = rows.iter().filter(out_of_budget).count();
+    assert!(rows
+        .iter()
+        .filter(out_of_budget)
+        .all(|r| r[steps] != Cell::Null));
     let invalid = failed
         .iter()
         .filter(|r| matches!(&r[e], Cell::S(t) if t.contains("thrusters.inplane_threshold_rad")))
@@ -411,7 +420,8 @@ fn failing_cases_are_isolated_rows() {
             "a failed row has its error text"
         );
     }
-    for r in rows.iter().filter(|r| r[o] != Cell::S("failed".into())) {
+    let ordinary = |r: &&Vec<Cell>| r[o] != Cell::S("failed".into()) && !out_of_budget(r);
+    for r in rows.iter().filter(ordinary) {
         assert_eq!(r[e], Cell::Null);
         assert_ne!(r[slack], Cell::Null);
     }
@@ -732,7 +742,17 @@ fn failed_true_keeps_the_trajectory_of_every_outcome_but_completed() {
             "tether_broken",
         ),
         ("paper-thrust", &["events.time_limit_s=100.0"], "timeout"),
-        ("paper-thrust", &["solver.max_steps=15"], "failed"),
+        ("paper-thrust", &["solver.max_steps=15"], "timeout"),
+        (
+            "paper-thrust",
+            // 150 km orbit, 1000 km out: the satellite starts below the ground.
+            &[
+                "orbit.altitude_m=150e3",
+                "tether.length_m=1000e3",
+                "initial.length_m=1000e3",
+            ],
+            "failed",
+        ),
     ];
     for (k, (preset, sets, outcome)) in cases.iter().enumerate() {
         let spec = write_spec(
