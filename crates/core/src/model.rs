@@ -394,7 +394,7 @@ impl Model {
         let mut rigid = y.clone();
         rigid[1..self.i_alpha()].fill(0.0);
         let altitude_m = self.satellite_altitude_m(&rigid);
-        if !(altitude_m >= 0.0) {
+        if altitude_m.is_nan() || altitude_m < 0.0 {
             return Some(format!(
                 "the satellite starts at altitude {altitude_m:.0} m, below the Earth's surface \
                  (orbit.altitude_m = {}, initial.length_m = {}, initial.alpha_rad = {}, \
