@@ -1284,6 +1284,18 @@ modes = { dist = "choice", values = [2, 3] }
     }
 
     #[test]
+    fn control_characters_are_escaped_in_the_study_toml_header() {
+        let text = SPEC.replace(
+            "seed = 5",
+            "seed = 5\ndescription = \"a\\rb\\u0000c\\nd\\te\"",
+        );
+        let s = study(&text).unwrap();
+        let toml = s.study_toml();
+        assert!(toml.starts_with("# a\\rb\\u{0}c\n# d\te\n"), "{toml}");
+        assert_eq!(study(&toml).unwrap().hash(), s.hash());
+    }
+
+    #[test]
     fn sweep_cells_and_common_random_numbers() {
         let text = SPEC.replace("cases = 10", "replicates = 4") + "[sweep]\n\"thrusters.zeta\" = [5.0, 10.0, 20.0]\n\"control.retrieval_rate_per_s\" = { from = 1e-4, to = 2e-4, steps = 2 }\n";
         let s = study(&text).unwrap();
@@ -1330,6 +1342,22 @@ modes = { dist = "choice", values = [2, 3] }
                 "initial.alpha",
             ),
             (SPEC.replace("[study]", "[study\n"), "TOML"),
+            (
+                SPEC.replace("[sample.initial]", "[sample.initial]\nalpha_rad = 0.1"),
+                "sample.initial.alpha_rad`: given twice",
+            ),
+            (
+                SPEC.replace("[base.set]", "[base.set]\ninitial = { length_m = 9000 }"),
+                "`initial.length_m` is given twice",
+            ),
+            (
+                SPEC.replace("seed = 5", "seed = 5\nname = \"..\""),
+                "study.name",
+            ),
+            (
+                SPEC.replace("seed = 5", "seed = 5\nname = \"a/b\""),
+                "study.name",
+            ),
             (
                 SPEC.replace(
                     "\"initial.alpha_rad\" = { dist = \"normal\", mean = -0.1, std = 0.02 }",
