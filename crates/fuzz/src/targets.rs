@@ -73,11 +73,13 @@ pub enum Verdict {
 
 /// Runs one input through a target; `simulate` also runs a case of an accepted input.
 pub fn run_one(target: Target, input: &[u8], simulate: bool) -> Verdict {
-    let outcome = catch_unwind(AssertUnwindSafe(|| match target {
-        Target::Spec => spec(input, simulate),
-        Target::Params => params(input, simulate),
-        Target::Parquet => parquet(input),
-    }));
+    let outcome = crate::in_target(|| {
+        catch_unwind(AssertUnwindSafe(|| match target {
+            Target::Spec => spec(input, simulate),
+            Target::Params => params(input, simulate),
+            Target::Parquet => parquet(input),
+        }))
+    });
     outcome.unwrap_or_else(|payload| {
         let msg = payload
             .downcast_ref::<String>()
@@ -165,10 +167,13 @@ fn run_bounded(p: &Params) {
     let opts = RunOptions {
         sample_interval_s: None,
         wall_limit_s: Some(RUN_WALL_LIMIT_S),
+        cancel: None,
     };
     let _ = tether_core::simulate(p, &opts);
 }
 
+/// The runner's reader ([`read_bytes`], the guarded decode behind every dataset read) on a
+/// mutated part file: an error is fine, a panic is not.
 fn parquet(input: &[u8]) -> Verdict {
     match read_bytes(Bytes::copy_from_slice(input), "fuzz.parquet") {
         Ok(batches) => {

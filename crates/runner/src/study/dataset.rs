@@ -494,7 +494,10 @@ pub fn guarded<T>(origin: &str, decode: impl FnOnce() -> Result<T>) -> Result<T>
             .cloned()
             .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
             .unwrap_or_default();
-        anyhow::bail!("{origin}: corrupt Parquet file (the decoder failed: {msg})")
+        Err(crate::InputError(format!(
+            "{origin}: corrupt Parquet data: the decoder failed ({msg})"
+        ))
+        .into())
     })
 }
 

@@ -95,6 +95,7 @@ fn pilot(s: &Study, n: u64) -> Option<Pilot> {
     let opts = RunOptions {
         sample_interval_s: None,
         wall_limit_s: s.wall_limit_s(),
+        cancel: None,
     };
     let start = Instant::now();
     let (mut bad, mut imp) = (0u64, Vec::new());
