@@ -3,6 +3,8 @@
 
 #[path = "cli/cluster.rs"]
 mod cluster;
+#[path = "cli/designs.rs"]
+mod designs;
 #[path = "cli/simulate.rs"]
 mod simulate;
 #[path = "cli/study.rs"]

@@ -380,10 +380,11 @@ fn resume_after_sigkill_and_sigterm_gives_the_uninterrupted_rows() {
 fn failing_cases_are_isolated_rows() {
     let t = tempfile::tempdir().unwrap();
     // Some cases get a 20-step budget (integrator failure); some draw a positive in-plane
-    // threshold (out of range: the case cannot start). The study goes on.
+    // threshold (out of range: with `on_invalid = "fail"` the case cannot start). The study goes
+    // on.
     let text = TINY.replace(
         "[trajectories]",
-        "\"solver.max_steps\" = { dist = \"choice\", values = [20, 5000000] }\n\"thrusters.inplane_threshold_rad\" = { dist = \"normal\", mean = -0.05, std = 0.06 }\n\n[trajectories]\nfailed = true",
+        "\"solver.max_steps\" = { dist = \"choice\", values = [20, 5000000] }\n\"thrusters.inplane_threshold_rad\" = { dist = \"normal\", mean = -0.05, std = 0.06, on_invalid = \"fail\" }\n\n[trajectories]\nfailed = true",
     );
     let spec = write_spec(t.path(), "fail.toml", &text);
     let out = t.path().join("out");

@@ -42,7 +42,7 @@ cases_per_part = 5
 "tether.modes" = { dist = "choice", values = [2, 3] }
 "solver.method" = { dist = "choice", values = ["dopri5", "dop853"] }
 "solver.max_steps" = { dist = "choice", values = [15, 1000000], weights = [1, 2] }
-"thrusters.inplane_threshold_rad" = { dist = "normal", mean = -0.03, std = 0.05 }
+"thrusters.inplane_threshold_rad" = { dist = "normal", mean = -0.03, std = 0.05, on_invalid = "fail" }
 
 [trajectories]
 first = 3

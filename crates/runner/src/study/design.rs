@@ -72,6 +72,8 @@ pub enum Dist {
         mean: f64,
         /// Standard deviation.
         std: f64,
+        /// Draws outside the parameter's valid range.
+        tail: Tail,
     },
     /// Normal(mean, std) restricted to [lo, hi].
     TruncatedNormal {
@@ -90,6 +92,8 @@ pub enum Dist {
         mu: f64,
         /// Standard deviation of the logarithm.
         sigma: f64,
+        /// Draws outside the parameter's valid range.
+        tail: Tail,
     },
     /// One of the values, with probabilities proportional to the weights.
     Choice {
@@ -98,6 +102,77 @@ pub enum Dist {
         /// Weights, same length, non-negative, positive sum.
         weights: Vec<f64>,
     },
+}
+
+/// What an unbounded distribution (normal, lognormal) does where the parameter's valid range
+/// ends. Bounds are standardised: z = (x − mean)/std for the normal, (ln x − mu)/sigma for the
+/// lognormal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Tail {
+    /// The valid range holds every draw but for a probability below `NEGLIGIBLE_OUTSIDE` (such a
+    /// draw, were it ever made, runs as a failed case).
+    Inside,
+    /// `on_invalid = "fail"`: draws outside the range run as failed cases; `outside` is their
+    /// probability.
+    Fail {
+        /// Probability of a draw outside the valid range.
+        outside: f64,
+    },
+    /// `truncate = true`: the distribution restricted to z in [lo_z, hi_z] (both ends valid),
+    /// sampled exactly by inverting its CDF on [Φ(lo_z), Φ(hi_z)].
+    Truncate {
+        /// Lower standardised bound.
+        lo_z: f64,
+        /// Upper standardised bound.
+        hi_z: f64,
+    },
+}
+
+/// Probability outside the valid range below which a distribution needs no `truncate` or
+/// `on_invalid`: 1e-15 per draw, so a billion cases meet such a draw with probability 1e-6 (a
+/// lognormal(0, 0.4) density scale exceeds its limit of 100 with probability 5.7e-31).
+pub const NEGLIGIBLE_OUTSIDE: f64 = 1e-15;
+
+/// Half-width of the standardised range scanned for validity: Φ(−40) underflows to 0 in double
+/// precision, so a range valid on [−40, 40] holds every draw with probability 1 exactly as
+/// computed.
+pub const Z_SCAN: f64 = 40.0;
+
+/// The standardised interval [lo_z, hi_z] around 0 on which `valid(z)` holds, found by bisection
+/// from z = 0 outwards to ±`Z_SCAN` (the valid set is taken to be an interval; `valid(0)` is
+/// true). Each end is the last valid z of its bisection (60 halvings: below 1e-16 relative).
+pub fn valid_z_interval(valid: &mut dyn FnMut(f64) -> bool) -> (f64, f64) {
+    let mut end = |dir: f64| {
+        if valid(dir * Z_SCAN) {
+            return dir * Z_SCAN;
+        }
+        let (mut good, mut bad) = (0.0, dir * Z_SCAN);
+        for _ in 0..60 {
+            let mid = 0.5 * (good + bad);
+            if valid(mid) {
+                good = mid;
+            } else {
+                bad = mid;
+            }
+        }
+        good
+    };
+    let lo = end(-1.0);
+    let hi = end(1.0);
+    (lo, hi)
+}
+
+/// Probability that a standard normal falls outside [lo_z, hi_z]: (below, above).
+pub fn outside_mass(lo_z: f64, hi_z: f64) -> (f64, f64) {
+    (norm_cdf(lo_z), norm_cdf(-hi_z))
+}
+
+/// A standard normal quantile at u in (0, 1), restricted to [lo_z, hi_z] by the tail policy.
+fn tail_z(tail: &Tail, u: f64) -> f64 {
+    match tail {
+        Tail::Truncate { lo_z, hi_z } => truncated_quantile(0.0, 1.0, *lo_z, *hi_z, u),
+        Tail::Inside | Tail::Fail { .. } => norm_quantile(u),
+    }
 }
 
 fn hash(tag: &str, seed: u64, replicate: Option<u64>, key: &str) -> [u8; 32] {
@@ -328,12 +403,12 @@ impl Dist {
         match self {
             Dist::Fixed(v) => v.clone(),
             Dist::Uniform { lo, hi } => toml::Value::Float((lo + u * (hi - lo)).min(*hi)),
-            Dist::Normal { mean, std } => toml::Value::Float(mean + std * norm_quantile(u)),
+            Dist::Normal { mean, std, tail } => toml::Value::Float(mean + std * tail_z(tail, u)),
             Dist::TruncatedNormal { mean, std, lo, hi } => {
                 toml::Value::Float(truncated_quantile(*mean, *std, *lo, *hi, u))
             }
-            Dist::LogNormal { mu, sigma } => {
-                toml::Value::Float((mu + sigma * norm_quantile(u)).exp())
+            Dist::LogNormal { mu, sigma, tail } => {
+                toml::Value::Float((mu + sigma * tail_z(tail, u)).exp())
             }
             Dist::Choice { values, weights } => {
                 let total: f64 = weights.iter().sum();
@@ -360,11 +435,19 @@ impl Dist {
         match self {
             Dist::Fixed(v) => v.clone(),
             Dist::Uniform { lo, hi } => toml::Value::Float(rng.random_range(*lo..*hi)),
-            Dist::Normal { mean, std } => match rand_distr::Normal::new(*mean, *std) {
+            Dist::Normal {
+                tail: Tail::Truncate { .. },
+                ..
+            }
+            | Dist::LogNormal {
+                tail: Tail::Truncate { .. },
+                ..
+            } => self.quantile(open01(rng)),
+            Dist::Normal { mean, std, .. } => match rand_distr::Normal::new(*mean, *std) {
                 Ok(d) => toml::Value::Float(d.sample(rng)),
                 Err(_) => toml::Value::Float(f64::NAN),
             },
-            Dist::LogNormal { mu, sigma } => match rand_distr::LogNormal::new(*mu, *sigma) {
+            Dist::LogNormal { mu, sigma, .. } => match rand_distr::LogNormal::new(*mu, *sigma) {
                 Ok(d) => toml::Value::Float(d.sample(rng)),
                 Err(_) => toml::Value::Float(f64::NAN),
             },
@@ -578,6 +661,7 @@ mod tests {
                 Dist::Normal {
                     mean: 0.0,
                     std: 1.0,
+                    tail: Tail::Inside,
                 },
             );
             let b = (
@@ -590,6 +674,31 @@ mod tests {
                 assert_eq!(one.values(r)[0], two.values(r)[1]);
             }
         }
+    }
+
+    #[test]
+    fn valid_interval_is_found_by_bisection_and_truncation_holds_it() {
+        // Valid set z in [−1.5, 2.25) (exclusive top): both ends to 1e-15, on the valid side.
+        let (lo, hi) = valid_z_interval(&mut |z| (-1.5..2.25).contains(&z));
+        assert!(lo >= -1.5 && lo < -1.5 + 1e-14, "{lo}");
+        assert!(hi < 2.25 && hi > 2.25 - 1e-14, "{hi}");
+        assert_eq!(valid_z_interval(&mut |_| true), (-Z_SCAN, Z_SCAN));
+        // P(Z < −1.5) = 0.0668072 (Φ table, Abramowitz & Stegun 26.2).
+        assert!((outside_mass(lo, hi).0 - 0.0668072).abs() < 1e-7);
+        let d = Dist::LogNormal {
+            mu: 0.0,
+            sigma: 1.0,
+            tail: Tail::Truncate { lo_z: lo, hi_z: hi },
+        };
+        let mut rng = stream(3, 0, "k");
+        for _ in 0..2000 {
+            let x = d.draw(&mut rng).as_float().unwrap();
+            assert!(((-1.5f64).exp()..=2.25f64.exp()).contains(&x), "{x}");
+        }
+        // The median of the truncated law: Φ⁻¹((Φ(−1.5) + Φ(2.25))/2) = Φ⁻¹(0.527291) =
+        // 0.0684628 (Python's statistics.NormalDist).
+        let m = d.quantile(0.5).as_float().unwrap().ln();
+        assert!((m - 0.0684628).abs() < 1e-6, "{m}");
     }
 
     #[test]

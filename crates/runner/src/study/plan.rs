@@ -6,7 +6,7 @@
 //! the pilot, and for P also the bound if no case fails and the worst case p = 0.5).
 //! Warnings: a Sobol' replicate count that is not a power of two.
 
-use super::design::{Design, Dist};
+use super::design::{Design, Dist, Tail, Z_SCAN};
 use super::rank::sig;
 use super::spec::Study;
 use anyhow::Result;
@@ -30,10 +30,11 @@ pub fn describe(d: &Dist) -> String {
     match d {
         Dist::Fixed(v) => format!("fixed at {v}"),
         Dist::Uniform { lo, hi } => format!("uniform on [{}, {})", num(*lo), num(*hi)),
-        Dist::Normal { mean, std } => format!(
-            "normal with mean {} and standard deviation {}",
+        Dist::Normal { mean, std, tail } => format!(
+            "normal with mean {} and standard deviation {}{}",
             num(*mean),
-            num(*std)
+            num(*std),
+            tail_words(tail, |z| mean + std * z)
         ),
         Dist::TruncatedNormal { mean, std, lo, hi } => format!(
             "normal with mean {} and standard deviation {}, truncated to [{}, {}]",
@@ -42,15 +43,38 @@ pub fn describe(d: &Dist) -> String {
             num(*lo),
             num(*hi)
         ),
-        Dist::LogNormal { mu, sigma } => format!(
-            "lognormal: log-mean {mu}, log-standard deviation {sigma} (median {})",
-            sig(mu.exp())
+        Dist::LogNormal { mu, sigma, tail } => format!(
+            "lognormal: log-mean {mu}, log-standard deviation {sigma} (median {}){}",
+            sig(mu.exp()),
+            tail_words(tail, |z| (mu + sigma * z).exp())
         ),
         Dist::Choice { values, weights } => {
             let v: Vec<String> = values.iter().map(|x| x.to_string()).collect();
             let w: Vec<String> = weights.iter().map(|x| x.to_string()).collect();
             format!("one of [{}] with weights [{}]", v.join(", "), w.join(", "))
         }
+    }
+}
+
+/// What an unbounded distribution does at the parameter's range, in words (`x(z)` maps a
+/// standardised value to the parameter's).
+fn tail_words(tail: &Tail, x: impl Fn(f64) -> f64) -> String {
+    let end = |z: f64, open: &str| match z.abs() >= Z_SCAN {
+        true => open.to_string(),
+        false => num(x(z)),
+    };
+    match tail {
+        Tail::Inside => String::new(),
+        Tail::Fail { outside } => format!(
+            "; on_invalid = \"fail\": {} of the draws ({} %) fall outside the parameter's valid range and run as failed cases",
+            sig(*outside),
+            sig(100.0 * outside)
+        ),
+        Tail::Truncate { lo_z, hi_z } => format!(
+            "; truncated to the parameter's valid range [{}, {}] (sampled exactly, so no case fails for its range)",
+            end(*lo_z, "-inf"),
+            end(*hi_z, "inf")
+        ),
     }
 }
 
@@ -236,7 +260,8 @@ mod tests {
         );
         assert!(describe(&Dist::LogNormal {
             mu: 0.0,
-            sigma: 0.4
+            sigma: 0.4,
+            tail: Tail::Inside,
         })
         .contains("median 1.000"));
     }

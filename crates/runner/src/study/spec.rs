@@ -6,7 +6,11 @@
 //!
 //! The format is documented in the [`super`] module.
 
-use super::design::{truncated_mass, Design, Dist, Sampler, SOBOL_MAX_DIMS};
+use super::design::{
+    outside_mass, truncated_mass, valid_z_interval, Design, Dist, Sampler, Tail,
+    NEGLIGIBLE_OUTSIDE, SOBOL_MAX_DIMS,
+};
+use super::rank::sig;
 use crate::config;
 use crate::InputError;
 use serde::{Deserialize, Serialize};
@@ -115,6 +119,9 @@ enum RawDist {
     Normal {
         mean: f64,
         std: f64,
+        #[serde(default)]
+        truncate: bool,
+        on_invalid: Option<OnInvalid>,
     },
     TruncatedNormal {
         mean: f64,
@@ -125,11 +132,22 @@ enum RawDist {
     Lognormal {
         mu: f64,
         sigma: f64,
+        #[serde(default)]
+        truncate: bool,
+        on_invalid: Option<OnInvalid>,
     },
     Choice {
         values: Vec<toml::Value>,
         weights: Option<Vec<f64>>,
     },
+}
+
+/// Stage 1: `on_invalid` of an unbounded distribution.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum OnInvalid {
+    /// Draws outside the parameter's valid range run as failed cases.
+    Fail,
 }
 
 /// Stage 1: one sweep axis given as a table.
@@ -337,10 +355,11 @@ fn dist_to_value(d: &Dist) -> toml::Value {
             t.insert("lo".into(), f(*lo));
             t.insert("hi".into(), f(*hi));
         }
-        Dist::Normal { mean, std } => {
+        Dist::Normal { mean, std, tail } => {
             t.insert("dist".into(), "normal".into());
             t.insert("mean".into(), f(*mean));
             t.insert("std".into(), f(*std));
+            tail_to_table(tail, &mut t);
         }
         Dist::TruncatedNormal { mean, std, lo, hi } => {
             t.insert("dist".into(), "truncated_normal".into());
@@ -349,10 +368,11 @@ fn dist_to_value(d: &Dist) -> toml::Value {
             t.insert("lo".into(), f(*lo));
             t.insert("hi".into(), f(*hi));
         }
-        Dist::LogNormal { mu, sigma } => {
+        Dist::LogNormal { mu, sigma, tail } => {
             t.insert("dist".into(), "lognormal".into());
             t.insert("mu".into(), f(*mu));
             t.insert("sigma".into(), f(*sigma));
+            tail_to_table(tail, &mut t);
         }
         Dist::Choice { values, weights } => {
             t.insert("dist".into(), "choice".into());
@@ -364,6 +384,19 @@ fn dist_to_value(d: &Dist) -> toml::Value {
         }
     }
     toml::Value::Table(t)
+}
+
+/// The canonical form of a tail policy: `truncate = true`, `on_invalid = "fail"` or nothing.
+fn tail_to_table(tail: &Tail, t: &mut toml::Table) {
+    match tail {
+        Tail::Inside => {}
+        Tail::Fail { .. } => {
+            t.insert("on_invalid".into(), "fail".into());
+        }
+        Tail::Truncate { .. } => {
+            t.insert("truncate".into(), true.into());
+        }
+    }
 }
 
 /// Default cases per part file: ⌈total/16⌉ clamped to 16..=1024.
@@ -551,12 +584,13 @@ impl Study {
                 Dist::TruncatedNormal { lo, hi, .. } => {
                     vec![toml::Value::Float(*lo), toml::Value::Float(*hi)]
                 }
-                Dist::Normal { mean, .. } => vec![toml::Value::Float(*mean)],
-                Dist::LogNormal { mu, .. } => vec![toml::Value::Float(mu.exp())],
+                // Checked against the whole valid range below.
+                Dist::Normal { .. } | Dist::LogNormal { .. } => vec![],
             };
             for v in &probes {
                 check_value(&base, &key, v, origin, &k)?;
             }
+            let dist = settle_tail(dist, &base, &key, origin, &k)?;
             samples.push((key, dist));
         }
         samples.sort_by(|a, b| a.0.cmp(&b.0));
@@ -1019,9 +1053,15 @@ fn to_dist(rd: RawDist, origin: &str, k: &str) -> anyhow::Result<Dist> {
             order(lo, hi)?;
             Dist::Uniform { lo, hi }
         }
-        RawDist::Normal { mean, std } => Dist::Normal {
+        RawDist::Normal {
+            mean,
+            std,
+            truncate,
+            on_invalid,
+        } => Dist::Normal {
             mean: fin("mean", mean)?,
             std: pos("std", std)?,
+            tail: requested_tail(truncate, on_invalid, origin, k)?,
         },
         RawDist::TruncatedNormal { mean, std, lo, hi } => {
             fin("mean", mean)?;
@@ -1033,9 +1073,15 @@ fn to_dist(rd: RawDist, origin: &str, k: &str) -> anyhow::Result<Dist> {
             }
             Dist::TruncatedNormal { mean, std, lo, hi }
         }
-        RawDist::Lognormal { mu, sigma } => Dist::LogNormal {
+        RawDist::Lognormal {
+            mu,
+            sigma,
+            truncate,
+            on_invalid,
+        } => Dist::LogNormal {
             mu: fin("mu", mu)?,
             sigma: pos("sigma", sigma)?,
+            tail: requested_tail(truncate, on_invalid, origin, k)?,
         },
         RawDist::Choice { values, weights } => {
             if values.is_empty() {
@@ -1068,6 +1114,123 @@ fn to_dist(rd: RawDist, origin: &str, k: &str) -> anyhow::Result<Dist> {
             }
             Dist::Choice { values, weights }
         }
+    })
+}
+
+/// The tail policy a distribution table asks for, before the valid range is known: `Inside`
+/// (no option: refused later if a draw can leave the range), `Fail` or `Truncate` (their numbers
+/// are filled in by `settle_tail`).
+fn requested_tail(
+    truncate: bool,
+    on_invalid: Option<OnInvalid>,
+    origin: &str,
+    k: &str,
+) -> anyhow::Result<Tail> {
+    match (truncate, on_invalid) {
+        (true, Some(_)) => Err(bad(
+            origin,
+            k,
+            "`truncate = true` and `on_invalid = \"fail\"`: expected one of them",
+        )),
+        (true, None) => Ok(Tail::Truncate {
+            lo_z: f64::NAN,
+            hi_z: f64::NAN,
+        }),
+        (false, Some(OnInvalid::Fail)) => Ok(Tail::Fail { outside: f64::NAN }),
+        (false, None) => Ok(Tail::Inside),
+    }
+}
+
+/// `x` rounded to nine significant digits of `scale`, in plain decimal form.
+fn near(x: f64, scale: f64) -> String {
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    let d = (8 - scale.abs().log10().floor() as i32).clamp(0, 30) as usize;
+    let s = format!("{x:.d$}");
+    let s = if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    };
+    if s == "-0" {
+        "0".into()
+    } else {
+        s
+    }
+}
+
+/// Checks a normal or lognormal against its parameter's whole valid range (found by bisection on
+/// the per-value check from the median outwards): refused when draws can leave it and the spec
+/// gave no option; otherwise the policy gets its probability outside or its truncation bounds.
+fn settle_tail(
+    dist: Dist,
+    base: &toml::Table,
+    key: &str,
+    origin: &str,
+    k: &str,
+) -> anyhow::Result<Dist> {
+    let (what, centre, scale, log, tail) = match &dist {
+        Dist::Normal { mean, std, tail } => (
+            format!("normal(mean = {mean}, std = {std})"),
+            *mean,
+            *std,
+            false,
+            *tail,
+        ),
+        Dist::LogNormal { mu, sigma, tail } => (
+            format!("lognormal(mu = {mu}, sigma = {sigma})"),
+            *mu,
+            *sigma,
+            true,
+            *tail,
+        ),
+        _ => return Ok(dist),
+    };
+    let x = |z: f64| {
+        let y = centre + scale * z;
+        if log {
+            y.exp()
+        } else {
+            y
+        }
+    };
+    check_value(base, key, &toml::Value::Float(x(0.0)), origin, k)?;
+    let (lo_z, hi_z) = valid_z_interval(&mut |z| {
+        let v = x(z);
+        v.is_finite() && check_value(base, key, &toml::Value::Float(v), origin, k).is_ok()
+    });
+    let (below, above) = outside_mass(lo_z, hi_z);
+    let outside = below + above;
+    let at = |z: f64| near(x(z), if log { x(z) } else { scale });
+    let tail = match tail {
+        Tail::Inside if outside >= NEGLIGIBLE_OUTSIDE => {
+            let mut parts = Vec::new();
+            if below >= NEGLIGIBLE_OUTSIDE / 2.0 {
+                parts.push(format!("{} % below {}", sig(100.0 * below), at(lo_z)));
+            }
+            if above >= NEGLIGIBLE_OUTSIDE / 2.0 {
+                parts.push(format!("{} % above {}", sig(100.0 * above), at(hi_z)));
+            }
+            return Err(bad(origin, k, format!(
+                "{what} draws outside the parameter's valid range with probability {} ({}): give `truncate = true` to sample it restricted to the valid range, or `on_invalid = \"fail\"` to run those draws as failed cases",
+                sig(outside),
+                parts.join(", ")
+            )));
+        }
+        Tail::Inside => Tail::Inside,
+        Tail::Fail { .. } => Tail::Fail { outside },
+        Tail::Truncate { .. } => {
+            if 1.0 - outside <= 1e-12 {
+                return Err(bad(origin, k, format!("{what}: the parameter's valid range holds probability {:e} of it: expected a distribution nearer the range", 1.0 - outside)));
+            }
+            Tail::Truncate { lo_z, hi_z }
+        }
+    };
+    Ok(match dist {
+        Dist::Normal { mean, std, .. } => Dist::Normal { mean, std, tail },
+        Dist::LogNormal { mu, sigma, .. } => Dist::LogNormal { mu, sigma, tail },
+        other => other,
     })
 }
 
