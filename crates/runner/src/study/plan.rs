@@ -34,7 +34,7 @@ pub fn describe(d: &Dist) -> String {
             "normal with mean {} and standard deviation {}{}",
             num(*mean),
             num(*std),
-            tail_words(tail, |z| mean + std * z)
+            tail_words(tail, |z| mean + std * z, "-inf")
         ),
         Dist::TruncatedNormal { mean, std, lo, hi } => format!(
             "normal with mean {} and standard deviation {}, truncated to [{}, {}]",
@@ -46,7 +46,7 @@ pub fn describe(d: &Dist) -> String {
         Dist::LogNormal { mu, sigma, tail } => format!(
             "lognormal: log-mean {mu}, log-standard deviation {sigma} (median {}){}",
             sig(mu.exp()),
-            tail_words(tail, |z| (mu + sigma * z).exp())
+            tail_words(tail, |z| (mu + sigma * z).exp(), "0")
         ),
         Dist::Choice { values, weights } => {
             let v: Vec<String> = values.iter().map(|x| x.to_string()).collect();
@@ -57,11 +57,11 @@ pub fn describe(d: &Dist) -> String {
 }
 
 /// What an unbounded distribution does at the parameter's range, in words (`x(z)` maps a
-/// standardised value to the parameter's).
-fn tail_words(tail: &Tail, x: impl Fn(f64) -> f64) -> String {
+/// standardised value to the parameter's; `bottom` is the distribution's own lower end).
+fn tail_words(tail: &Tail, x: impl Fn(f64) -> f64, bottom: &str) -> String {
     let end = |z: f64, open: &str| match z.abs() >= Z_SCAN {
         true => open.to_string(),
-        false => num(x(z)),
+        false => sig(x(z)),
     };
     match tail {
         Tail::Inside => String::new(),
@@ -72,7 +72,7 @@ fn tail_words(tail: &Tail, x: impl Fn(f64) -> f64) -> String {
         ),
         Tail::Truncate { lo_z, hi_z } => format!(
             "; truncated to the parameter's valid range [{}, {}] (sampled exactly, so no case fails for its range)",
-            end(*lo_z, "-inf"),
+            end(*lo_z, bottom),
             end(*hi_z, "inf")
         ),
     }
