@@ -6,6 +6,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+echo "== cargo clippy (every target, warnings are errors)"
+cargo clippy --profile ci --workspace --all-targets -- -D warnings
+
 echo "== cargo test (profile ci: optimised, no LTO; --all-targets also runs every criterion bench once in test mode, so the benches cannot rot)"
 cargo test --profile ci --workspace --all-targets
 

@@ -332,7 +332,7 @@ fn an_unbounded_step_budget_ends_as_timeout_on_the_wall_clock() {
             "--set",
             "solver.max_step_s=1e-6",
             "--set",
-            "solver.max_steps=1000000000000",
+            "solver.max_steps=1000000000",
         ],
         0,
         &[],
@@ -371,7 +371,7 @@ fn one_sigterm_stops_a_study_of_unbounded_cases_within_a_second() {
     let t = tempfile::tempdir().unwrap();
     let d = t.path();
     let body = TINY.replace("\"events.time_limit_s\" = 100.0", "")
-        + "\"solver.max_step_s\" = 1e-6\n\"solver.max_steps\" = 1000000000000\n";
+        + "\"solver.max_step_s\" = 1e-6\n\"solver.max_steps\" = 1000000000\n";
     let p = spec(d, "endless.toml", &body);
     let out = d.join("endless");
     let mut child = Command::new(bin())
@@ -460,7 +460,7 @@ fn likely_mistakes_are_warned_but_accepted() {
     let t = tempfile::tempdir().unwrap();
     let d = t.path();
     let body = TINY.to_string()
-        + "[sample]\n\"initial.alpha_rad\" = { dist = \"normal\", mean = 0.0, std = 1e300 }\n";
+        + "[sample]\n\"initial.alpha_rad\" = { dist = \"normal\", mean = 0.0, std = 1e300, on_invalid = \"fail\" }\n";
     let p = spec(d, "wide.toml", &body);
     expect(
         d,

@@ -263,7 +263,7 @@ pub fn sobol_indices(
     alpha_of(confidence)?;
     check_len("sobol_indices: inputs", k, 1)?;
     check_finite("sobol_indices: outputs", y)?;
-    if y.len() % (k + 2) != 0 || y.len() < 2 * (k + 2) {
+    if !y.len().is_multiple_of(k + 2) || y.len() < 2 * (k + 2) {
         return Err(StatsError::Length {
             what: "sobol_indices: outputs vs a multiple N·(k+2), N ≥ 2",
             left: y.len(),

@@ -23,8 +23,17 @@ pub fn normal_quantile(p: f64) -> f64 {
         .unwrap_or(f64::NAN)
 }
 
+/// Above this many degrees of freedom the t distribution is computed from its normal limit with
+/// the first terms of its expansion in 1/df (Abramowitz & Stegun 26.7.5 for the quantile, the
+/// Paulson–Wallace form for the CDF): the neglected terms are below 1e-12 there, and the exact
+/// incomplete-beta routes slow to a crawl as df grows (a 10¹²-case study's df).
+pub const T_LARGE_DF: f64 = 1e6;
+
 /// Student t CDF with `df` > 0 degrees of freedom.
 pub fn t_cdf(x: f64, df: f64) -> f64 {
+    if df > T_LARGE_DF {
+        return normal_cdf(x * (1.0 - 1.0 / (4.0 * df)) / (1.0 + x * x / (2.0 * df)).sqrt());
+    }
     let ix = beta_reg(0.5 * df, 0.5, df / (df + x * x));
     if x >= 0.0 {
         1.0 - 0.5 * ix
@@ -48,6 +57,11 @@ pub fn t_quantile(p: f64, df: f64) -> f64 {
     }
     if p < 0.5 {
         return -t_quantile(1.0 - p, df);
+    }
+    if df > T_LARGE_DF {
+        let z = normal_quantile(p);
+        let (z3, z5) = (z * z * z, z * z * z * z * z);
+        return z + (z3 + z) / (4.0 * df) + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * df * df);
     }
     let guess = StudentsT::new(0.0, 1.0, df)
         .map(|t| t.inverse_cdf(p))
@@ -133,6 +147,24 @@ pub(crate) fn bisect_unit(g: impl Fn(f64) -> f64, target: f64) -> f64 {
         }
     }
     0.5 * (lo + hi)
+}
+
+#[cfg(test)]
+mod large_df_tests {
+    use super::*;
+
+    #[test]
+    fn large_df_joins_the_exact_route_and_reaches_the_normal_limit() {
+        // Either side of the switch agrees to far better than any interval needs.
+        let below = t_quantile(0.975, T_LARGE_DF);
+        let above = t_quantile(0.975, T_LARGE_DF * (1.0 + 1e-9));
+        assert!((below - above).abs() < 1e-9, "{below} vs {above}");
+        let c_below = t_cdf(2.0, T_LARGE_DF);
+        let c_above = t_cdf(2.0, T_LARGE_DF * (1.0 + 1e-9));
+        assert!((c_below - c_above).abs() < 1e-11, "{c_below} vs {c_above}");
+        // df = 10^12: the normal quantile 1.959963984540054 (A&S Table 26.1), at once.
+        assert!((t_quantile(0.975, 1e12) - 1.959963984540054).abs() < 1e-11);
+    }
 }
 
 #[cfg(test)]

@@ -47,6 +47,17 @@ pub(super) fn readme(
     w
 }
 
+/// A headline number for the "what is matched" list: name, ours, the paper's, the tolerance,
+/// how to read it from a varied run, and its unit.
+type Miss = (
+    &'static str,
+    f64,
+    f64,
+    f64,
+    fn(&Headline) -> f64,
+    &'static str,
+);
+
 /// One row of the headline table: the paper's value, ours, the relative error and the verdict.
 fn row(w: &mut String, case: &str, q: &str, paper: String, ours: String, r: f64, tol: f64) {
     let _ = writeln!(
@@ -289,7 +300,7 @@ impl Readme<'_> {
         let nominal = self.nominal;
         let sens = self.sens;
         let _ = writeln!(w, "## What is matched and what is not\n");
-        let misses: Vec<(&str, f64, f64, f64, fn(&Headline) -> f64, &str)> = vec![
+        let misses: Vec<Miss> = vec![
             (
                 "slack time [h]",
                 nominal.slack_time_h,
@@ -413,7 +424,7 @@ impl Readme<'_> {
                 "| {} | `{}` | {}{} | {} to {}{} | {} |",
                 u.name,
                 u.key,
-                fmt_g((u.get)(&pt) * u.factor),
+                fmt_g((u.get)(pt) * u.factor),
                 sp(u.unit),
                 fmt_g(u.lo * u.factor),
                 fmt_g(u.hi * u.factor),

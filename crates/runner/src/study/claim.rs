@@ -74,7 +74,7 @@ impl Scope {
     /// True when part `p` is in scope.
     pub fn contains(&self, p: u64) -> bool {
         p >= self.first
-            && (p - self.first) % self.stride == 0
+            && (p - self.first).is_multiple_of(self.stride)
             && (p - self.first) / self.stride < self.count
     }
 }

@@ -680,7 +680,7 @@ mod tests {
     fn valid_interval_is_found_by_bisection_and_truncation_holds_it() {
         // Valid set z in [−1.5, 2.25) (exclusive top): both ends to 1e-15, on the valid side.
         let (lo, hi) = valid_z_interval(&mut |z| (-1.5..2.25).contains(&z));
-        assert!(lo >= -1.5 && lo < -1.5 + 1e-14, "{lo}");
+        assert!((-1.5..-1.5 + 1e-14).contains(&lo), "{lo}");
         assert!(hi < 2.25 && hi > 2.25 - 1e-14, "{hi}");
         assert_eq!(valid_z_interval(&mut |_| true), (-Z_SCAN, Z_SCAN));
         // P(Z < −1.5) = 0.0668072 (Φ table, Abramowitz & Stegun 26.2).
