@@ -105,12 +105,17 @@ def test_pyarrow_reads_cases_as_one_dataset(dataset):
             assert r["retrieval_time_s"] is None
         if r["outcome"] == "failed":
             assert r["error"]
+        elif r["outcome"] == "timeout":
+            # A used-up step or wall-clock budget says which; the time limit needs no text.
+            assert r["error"] is None or "budget" in r["error"] or "wall-clock" in r["error"]
         else:
             assert r["error"] is None
         if r["thrusters__inplane_threshold_rad"] > 0:  # out of range: the case cannot start
             assert r["outcome"] == "failed" and r["slack"] is None and r["steps"] is None
     assert any(r["slack"] is None for r in rows), "some case with invalid parameters"
-    assert any(r["outcome"] == "failed" and r["steps"] is not None for r in rows), "a step-budget failure"
+    assert any(
+        r["outcome"] == "timeout" and r["error"] and "step budget" in r["error"] for r in rows
+    ), "a case that used up its step budget ends as timeout, naming the budget"
     assert any(r["outcome"] != "failed" for r in rows)
     # Common random numbers: replicate k draws the same inputs in both cells.
     by = {(r["cell_id"], r["replicate"]): r for r in rows}
