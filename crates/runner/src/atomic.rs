@@ -26,24 +26,32 @@ pub fn temp_beside(dest: &Path) -> PathBuf {
 
 /// Writes `bytes` to `dest` atomically.
 pub fn write_atomic(dest: &Path, bytes: &[u8]) -> Result<()> {
-    write_atomic_with(dest, |tmp| {
-        let mut f = std::fs::File::create(tmp)
-            .with_context(|| format!("{}: cannot create", tmp.display()))?;
-        f.write_all(bytes)
-            .with_context(|| format!("{}: cannot write", tmp.display()))?;
-        Ok(())
-    })
+    write_atomic_with(dest, |tmp| write_bytes(tmp, bytes))
 }
 
 /// Lets `fill` write the file at a temporary path (e.g. a plotting backend that only writes to
 /// a path), then syncs it and renames it to `dest`. On any error the temporary file is removed.
 pub fn write_atomic_with(dest: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    let tmp = temp_beside(dest);
-    let result = fill(&tmp).and_then(|()| publish(&tmp, dest));
+    write_via(&temp_beside(dest), dest, fill)
+}
+
+/// The one mechanism behind every atomic write: `fill` writes the file at `tmp` (a path on the
+/// destination's file system that no reader looks at), which is then synced and renamed to
+/// `dest`; on any error the temporary file is removed.
+pub fn write_via(tmp: &Path, dest: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let result = fill(tmp).and_then(|()| publish(tmp, dest));
     if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+        let _ = std::fs::remove_file(tmp);
     }
     result
+}
+
+/// Writes `bytes` to a new file at `path` (not atomic by itself).
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
+    let mut f = std::fs::File::create(path)
+        .with_context(|| format!("{}: cannot create", path.display()))?;
+    f.write_all(bytes)
+        .with_context(|| format!("{}: cannot write", path.display()))
 }
 
 fn publish(tmp: &Path, dest: &Path) -> Result<()> {

@@ -2,7 +2,7 @@
 //! metadata) or CSV, into any writer (a `Vec<u8>` in tests) or atomically into a file
 //! (temp file, then rename: a reader never sees half a file).
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use arrow_array::{ArrayRef, Float64Array, RecordBatch, StringArray, UInt64Array};
 use arrow_schema::{DataType, Field, Schema};
 use parquet::arrow::ArrowWriter;
@@ -86,23 +86,6 @@ pub fn write_csv<W: Write>(mut w: W, traj: &Trajectory) -> Result<()> {
     Ok(())
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file in the same directory, then rename.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    std::fs::write(&tmp, bytes).with_context(|| format!("{}: cannot write", tmp.display()))?;
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("{}: cannot rename into place", path.display()))?;
-    Ok(())
-}
-
 /// Writes a trajectory to a `.parquet` or `.csv` file (by extension), atomically.
 pub fn write_file(path: &Path, traj: &Trajectory, metadata: &[(String, String)]) -> Result<()> {
     let mut buf = Vec::new();
@@ -114,7 +97,7 @@ pub fn write_file(path: &Path, traj: &Trajectory, metadata: &[(String, String)])
             path.display()
         ),
     }
-    write_atomic(path, &buf)
+    crate::atomic::write_atomic(path, &buf)
 }
 
 #[cfg(test)]

@@ -1,7 +1,7 @@
 //! The dataset directory: the row schema of `cases/part-*.parquet`, building a part's record
-//! batch from finished cases, the long-format `trajectories/part-*.parquet`, publishing a file
-//! atomically (written under `.tmp/`, synced, then renamed into place, so a reader of `cases/`
-//! never sees a partial file), and reading a dataset back (rerun, summarize, tests).
+//! batch from finished cases, the long-format `trajectories/part-*.parquet`, and reading a
+//! dataset back through one panic-guarded Parquet decode. Files are published by
+//! `layout::publish` (under `.tmp/`, then `crate::atomic::write_via`).
 //!
 //! Layout of `DIR/`: `study.toml` (canonical spec as run), `manifest.json` (or
 //! `manifest-shard-I-of-N.json`), `cases/part-NNNNNN.parquet` (part p holds case ids
@@ -18,7 +18,6 @@ use arrow_array::{
 use arrow_schema::{DataType, Field, Schema};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::arrow::{ArrowWriter, ProjectionMask};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use tether_core::{Outcome, Summary, Trajectory};
@@ -417,21 +416,6 @@ pub fn part_number(name: &str) -> Option<u64> {
         .strip_suffix(".parquet")?
         .parse()
         .ok()
-}
-
-/// Writes `bytes` to `tmp_dir/tmp_name`, syncs it, then renames it to `dest`.
-pub fn publish(tmp_dir: &Path, tmp_name: &str, dest: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = tmp_dir.join(tmp_name);
-    let mut f =
-        std::fs::File::create(&tmp).with_context(|| format!("{}: cannot create", tmp.display()))?;
-    f.write_all(bytes)
-        .with_context(|| format!("{}: cannot write", tmp.display()))?;
-    f.sync_all()
-        .with_context(|| format!("{}: cannot sync", tmp.display()))?;
-    drop(f);
-    std::fs::rename(&tmp, dest)
-        .with_context(|| format!("{}: cannot rename into place", dest.display()))?;
-    Ok(())
 }
 
 /// The part files in `dir` (a `cases/` or `trajectories/` folder), sorted by part number.

@@ -191,7 +191,7 @@ fn append_history(history: &Path, row: HistoryRow) -> Result<()> {
         w.write(b)?;
     }
     w.close()?;
-    dataset::publish(history, ".history.parquet.tmp", &path, &buf)
+    crate::atomic::write_atomic(&path, &buf)
 }
 
 /// After a run into `run_dir` under `history`: compare with the previous run, write the

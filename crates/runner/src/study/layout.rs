@@ -198,14 +198,8 @@ pub fn publish(layout: &Layout, what: &str, dest: &Path, bytes: &[u8]) -> Result
     let tmp = layout
         .tmp()
         .join(format!("{}.{}", Owner::me().tag(), dest_name(dest)));
-    let res = write_synced(&tmp, bytes).and_then(|()| {
-        std::fs::rename(&tmp, dest)
-            .with_context(|| format!("cannot rename into place as {}", dest.display()))
-    });
-    if res.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    res.with_context(|| format!("{what}: cannot write {}", dest.display()))
+    crate::atomic::write_via(&tmp, dest, |t| crate::atomic::write_bytes(t, bytes))
+        .with_context(|| format!("{what}: cannot write {}", dest.display()))
 }
 
 fn dest_name(dest: &Path) -> String {
