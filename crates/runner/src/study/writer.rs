@@ -4,12 +4,14 @@
 //! file (the commit point), then drops the journal and the lease. On a stop it journals every
 //! finished row and gives its leases up, so the next worker continues at once.
 //!
-//! Every row is kept as a one-row Arrow batch from the moment it arrives (whether computed now or
-//! recovered from a journal), and a part is the concatenation of its rows in case-id order: the
-//! same bytes whichever way each row came.
+//! A row computed by this run is held as its plain [`CaseRow`] until its part is journaled or
+//! published (a one-row Arrow batch costs about 10 kB of buffers, a `CaseRow` well under one, so
+//! an open part of 1024 cases holds about 1 MB, not 10); a row recovered from a journal stays the
+//! one-row batch it was read as. A part is the concatenation of its rows in case-id order (runs of
+//! held rows built as one batch): the same bytes whichever way each row came.
 
 use super::claim::Claimed;
-use super::dataset;
+use super::dataset::{self, CaseRow};
 use super::exec::CaseResult;
 use super::integrity;
 use super::journal::Journal;
@@ -37,8 +39,41 @@ pub enum Msg {
     Case(Box<CaseResult>),
 }
 
+/// One finished row of an open part.
+enum Held {
+    /// Computed by this run.
+    Row(Box<CaseRow>),
+    /// Recovered from the part's journal.
+    Batch(RecordBatch),
+}
+
+/// The rows `held` (in the order given) as record batches: each run of computed rows as one
+/// batch, each recovered row as itself.
+fn held_batches<'h>(
+    study: &Study,
+    held: impl Iterator<Item = &'h Held>,
+) -> Result<Vec<RecordBatch>> {
+    let mut out = Vec::new();
+    let mut run: Vec<CaseRow> = Vec::new();
+    for h in held {
+        match h {
+            Held::Row(r) => run.push((**r).clone()),
+            Held::Batch(b) => {
+                if !run.is_empty() {
+                    out.push(dataset::cases_batch(study, &std::mem::take(&mut run))?);
+                }
+                out.push(b.clone());
+            }
+        }
+    }
+    if !run.is_empty() {
+        out.push(dataset::cases_batch(study, &run)?);
+    }
+    Ok(out)
+}
+
 struct OpenPart {
-    rows: BTreeMap<u64, RecordBatch>,
+    rows: BTreeMap<u64, Held>,
     trajs: BTreeMap<u64, RecordBatch>,
     unjournaled: Vec<u64>,
     journal: Option<Journal>,
@@ -107,7 +142,12 @@ impl<'a> Writer<'a> {
             p.recovered(n);
         }
         let part = OpenPart {
-            rows: c.recovered.rows.into_iter().collect(),
+            rows: c
+                .recovered
+                .rows
+                .into_iter()
+                .map(|(id, b)| (id, Held::Batch(b)))
+                .collect(),
             trajs: c.recovered.trajs.into_iter().collect(),
             unjournaled: Vec::new(),
             journal: None,
@@ -124,7 +164,6 @@ impl<'a> Writer<'a> {
         }
         let id = r.row.case_id;
         let part = id / self.study.cases_per_part();
-        let row = dataset::cases_batch(self.study, std::slice::from_ref(&r.row))?;
         let traj = match r.traj {
             Some(t) => dataset::trajectory_batch(self.study, &[(id, t)])?,
             None => None,
@@ -132,7 +171,7 @@ impl<'a> Writer<'a> {
         let Some(open) = self.open.get_mut(&part) else {
             return Ok(()); // a part given up (stop); its row is dropped
         };
-        open.rows.insert(id, row);
+        open.rows.insert(id, Held::Row(Box::new(r.row)));
         if let Some(t) = traj {
             open.trajs.insert(id, t);
         }
@@ -160,7 +199,8 @@ impl<'a> Writer<'a> {
         let r = self.study.part_range(part);
         let what = format!("part {part} (case ids {}..{})", r.start, r.end);
         let schema = dataset::cases_schema(self.study);
-        let batch = arrow_select::concat::concat_batches(&schema, open.rows.values())
+        let batch = held_batches(self.study, open.rows.values())
+            .and_then(|b| Ok(arrow_select::concat::concat_batches(&schema, &b)?))
             .with_context(|| format!("{what}: cannot assemble"))?;
         let meta = dataset::provenance(self.study, part);
         let cases = dataset::parquet_bytes(&batch, &meta)?;
@@ -200,10 +240,8 @@ impl<'a> Writer<'a> {
                 continue;
             }
             let ids = std::mem::take(&mut open.unjournaled);
-            let rows = arrow_select::concat::concat_batches(
-                &schema,
-                ids.iter().filter_map(|i| open.rows.get(i)),
-            )?;
+            let held = held_batches(self.study, ids.iter().filter_map(|i| open.rows.get(i)))?;
+            let rows = arrow_select::concat::concat_batches(&schema, &held)?;
             let trajs: Vec<&RecordBatch> = ids.iter().filter_map(|i| open.trajs.get(i)).collect();
             let traj = match trajs.first() {
                 Some(f) => Some(arrow_select::concat::concat_batches(
