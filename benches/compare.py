@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Side-by-side benchmark of tether against its peers (issue 5). Run through benches/compare.sh,
+"""Side-by-side benchmark of tether against its peers. Run through benches/compare.sh,
 which builds everything first. Prints a Markdown report on stdout (progress on stderr).
 
 Sections: machine; RHS cost (criterion); per paper preset a work-precision table (time per
@@ -17,6 +17,7 @@ import math
 import os
 import platform
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -134,10 +135,40 @@ def maxrss_kib(cmd):
 
 
 def study_run(spec, threads, out):
+    """Wall time and CPU time (user + sys of the child) of one study run."""
     shutil.rmtree(out, ignore_errors=True)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     sh([TETHER, "study", "run", spec, "--out", out, "--threads", str(threads), "--force", "--quiet"])
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
+
+
+def methods():
+    """The integration methods the binary accepts, read from its own error message for an
+    unknown one (so a new method is benchmarked without editing this file)."""
+    p = subprocess.run([TETHER, "simulate", "--set", "solver.method=?"], capture_output=True, text=True)
+    found = re.findall(r"`([a-z0-9_]+)`", p.stderr.split("one of", 1)[-1])
+    return found or ["dopri5", "dop853"]
+
+
+def tether_settings():
+    """(method, rtol) rows of the work-precision tables: dopri5 (the default) at 1e-5..1e-7,
+    DOP853 at 1e-6..1e-7, every other method at 1e-5..1e-7."""
+    rows = [("dopri5", r) for r in ("1e-5", "1e-6", "1e-7")] + [("dop853", r) for r in ("1e-6", "1e-7")]
+    for m in methods():
+        if m not in ("dopri5", "dop853"):
+            rows += [(m, r) for r in ("1e-5", "1e-6", "1e-7")]
+    return rows
+
+
+def load_snapshot():
+    """The load average and the busiest other processes: what else was running."""
+    p = subprocess.run(["ps", "-eo", "pcpu,comm", "--sort=-pcpu"], capture_output=True, text=True)
+    top = [" ".join(l.split()) for l in p.stdout.splitlines()[1:6]]
+    return os.getloadavg(), top
 
 
 def main():
@@ -154,7 +185,8 @@ def main():
     P("## Machine\n")
     P(f"- CPU: {mach['cpu']}, {mach['cores']} cores; {mach['mem_gib']} GiB RAM; {mach['os']}")
     P(f"- {mach['rustc']}; Python {mach['python']}, NumPy {mach['numpy']}, SciPy {mach['scipy']}")
-    P(f"- load average before the run: {', '.join(f'{x:.2f}' for x in mach['load_before'])}")
+    P(f"- load average before the run: {', '.join(f'{x:.2f}' for x in mach['load_before'])}; "
+      f"busiest processes: {'; '.join(load_snapshot()[1])}")
     P("")
 
     # --- RHS cost.
@@ -173,7 +205,7 @@ def main():
         log(f"{preset}: reference ...")
         ref = jrun([OWN, "--preset", preset, "--method", "dop853", "--rtol", "1e-12", "--atol", "1e-14", "--reps", "1"])
         rows = []
-        for method, rtol in [("dopri5", "1e-5"), ("dopri5", "1e-6"), ("dopri5", "1e-7"), ("dop853", "1e-6"), ("dop853", "1e-7")]:
+        for method, rtol in tether_settings():
             r = jrun([OWN, "--preset", preset, "--method", method, "--rtol", rtol, "--atol", f"{float(rtol) * 1e-2:g}", "--reps", str(reps_t)])
             r["impl"] = f"tether {method}"
             rows.append(r)
@@ -234,15 +266,23 @@ def main():
     # --- Study throughput.
     spec = "benches/studies/bench-1k.toml"
     out = os.path.join(tempfile.gettempdir(), "tether-bench-study")
-    log("study 1000 cases, 1 thread ...")
-    t1 = study_run(spec, 1, out)
-    log("study 1000 cases, 2 threads ...")
-    t2 = study_run(spec, 2, out)
+    # Interleaved 1, 2, 1, 2, 1, 2 and the best of three each: a single pair of runs was at the
+    # mercy of whatever else woke up in between (a lone pair once read 0.62 while direct runs a
+    # minute later gave 1.02-1.10). CPU time tells contention (more wall, same CPU) from work
+    # the runner adds with a second thread (more CPU).
+    runs = {1: [], 2: []}
+    for rep in range(3):
+        for threads in (1, 2):
+            log(f"study 1000 cases, {threads} thread(s), repetition {rep + 1} ...")
+            runs[threads].append(study_run(spec, threads, out))
+    (t1, c1), (t2, c2) = min(runs[1]), min(runs[2])
     P("## 1000-case study (`tether study run benches/studies/bench-1k.toml`)\n")
-    P("| threads | wall | cases/s | parallel efficiency |")
-    P("|---|---|---|---|")
-    P(f"| 1 | {t1:.2f} s | {1000 / t1:.1f} | 1 |")
-    P(f"| 2 | {t2:.2f} s | {1000 / t2:.1f} | {t1 / (2 * t2):.3f} |")
+    P("Best of three runs each, interleaved 1, 2, 1, 2, 1, 2 threads; CPU = user + sys of that run.\n")
+    P("| threads | wall | CPU | cases/s | parallel efficiency | all walls |")
+    P("|---|---|---|---|---|---|")
+    walls = lambda n: ", ".join(f"{w:.2f}" for w, _ in runs[n])
+    P(f"| 1 | {t1:.2f} s | {c1:.2f} s | {1000 / t1:.1f} | 1 | {walls(1)} |")
+    P(f"| 2 | {t2:.2f} s | {c2:.2f} s | {1000 / t2:.1f} | {t1 / (2 * t2):.3f} | {walls(2)} |")
     P("")
     log("criterion: study batch64 + parquet_100k ...")
     st = criterion(["--warm-up-time", "1", "--measurement-time", "5"], pkg="tether-runner", bench="study")
@@ -271,9 +311,12 @@ def main():
         shutil.rmtree(o, ignore_errors=True)
         P(f"| {n} | {wall:.1f} s | {kib / 1024:.1f} MiB |")
     if len(rss) == 2:
-        P(f"\nRatio 100k / 1k: **{rss[100000] / rss[1000]:.2f}**")
+        ratio = rss[100000] / rss[1000]
+        verdict = "within" if ratio <= 1.1 else "**over**"
+        P(f"\nRatio 100k / 1k: **{ratio:.2f}** ({verdict} the 1.1 target)")
     P("")
-    P(f"Load average after the run: {', '.join(f'{x:.2f}' for x in os.getloadavg())}; total "
+    P(f"Load average after the run: {', '.join(f'{x:.2f}' for x in os.getloadavg())}; busiest "
+      f"processes: {'; '.join(load_snapshot()[1])}; total "
       f"{time.time() - t_start:.0f} s.")
     print("\n".join(md))
 

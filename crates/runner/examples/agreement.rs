@@ -1,0 +1,150 @@
+//! Outcome agreement of two solver settings over the same dispersed study: runs the first
+//! `--cases` cases of a study spec twice, once with each list of `--a` / `--b` parameter
+//! overrides (`key=value`, e.g. `solver.method=exprk43`, `solver.rtol=1e-12`), and prints how
+//! many cases end with a different outcome and, over the cases that agree, the largest relative
+//! difference of the retrieval (or slack) time and of the total impulse. A method change that
+//! looks fine on the paper presets can still flip branched outcomes (slack or not, brake or not)
+//! far from nominal; this counts them.
+//!
+//! ```sh
+//! cargo run --release -p tether-runner --example agreement -- studies/robustness.toml \
+//!     --cases 1000 --a solver.rtol=1e-6 --b solver.rtol=1e-12 [--json]
+//! ```
+
+use anyhow::{bail, Context, Result};
+use rayon::prelude::*;
+use std::path::Path;
+use tether_runner::study::exec::{run_case, CaseResult};
+use tether_runner::study::spec::Study;
+
+struct Args {
+    spec: String,
+    cases: u64,
+    a: Vec<(String, String)>,
+    b: Vec<(String, String)>,
+    json: bool,
+}
+
+fn parse_args() -> Result<Args> {
+    let mut it = std::env::args().skip(1);
+    let mut args = Args {
+        spec: String::new(),
+        cases: 1000,
+        a: Vec::new(),
+        b: Vec::new(),
+        json: false,
+    };
+    while let Some(w) = it.next() {
+        match w.as_str() {
+            "--cases" => args.cases = it.next().context("--cases N")?.parse()?,
+            "--a" | "--b" => {
+                let kv = it.next().with_context(|| format!("{w} key=value"))?;
+                let (k, v) = kv
+                    .split_once('=')
+                    .with_context(|| format!("{w} {kv}: expected key=value"))?;
+                let side = if w == "--a" { &mut args.a } else { &mut args.b };
+                side.push((k.trim().to_string(), v.trim().to_string()));
+            }
+            "--json" => args.json = true,
+            s if args.spec.is_empty() && !s.starts_with("--") => args.spec = s.to_string(),
+            s => bail!("unknown argument {s}"),
+        }
+    }
+    if args.spec.is_empty() {
+        bail!("usage: agreement SPEC [--cases N] [--a key=value]... [--b key=value]... [--json]");
+    }
+    Ok(args)
+}
+
+/// The spec with `overrides` added to its `[base.set]` table (a TOML value where it parses as
+/// one, else a string: `solver.method=exprk43`).
+fn study_with(spec: &str, overrides: &[(String, String)]) -> Result<Study> {
+    let text = std::fs::read_to_string(spec).with_context(|| format!("{spec}: cannot read"))?;
+    let mut doc: toml::Table = toml::from_str(&text).with_context(|| format!("{spec}: TOML"))?;
+    let base = doc
+        .entry("base")
+        .or_insert_with(|| toml::Value::Table(Default::default()))
+        .as_table_mut()
+        .context("[base] is not a table")?;
+    let set = base
+        .entry("set")
+        .or_insert_with(|| toml::Value::Table(Default::default()))
+        .as_table_mut()
+        .context("[base.set] is not a table")?;
+    for (k, v) in overrides {
+        let value = toml::from_str::<toml::Table>(&format!("v = {v}"))
+            .ok()
+            .and_then(|t| t.get("v").cloned())
+            .unwrap_or_else(|| toml::Value::String(v.clone()));
+        set.insert(k.clone(), value);
+    }
+    let path = Path::new(spec);
+    Study::from_text(
+        &toml::to_string(&doc)?,
+        spec,
+        path.parent(),
+        &path.file_stem().map_or("study".into(), |s| s.to_string_lossy().to_string()),
+    )
+}
+
+fn run_all(study: &Study, n: u64) -> Vec<CaseResult> {
+    (0..n).into_par_iter().map(|i| run_case(study, i, false)).collect()
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    if a == b {
+        0.0
+    } else {
+        (a - b).abs() / b.abs().max(1e-300)
+    }
+}
+
+fn main() -> Result<()> {
+    let args = parse_args()?;
+    let (sa, sb) = (study_with(&args.spec, &args.a)?, study_with(&args.spec, &args.b)?);
+    let n = args.cases.min(sa.total());
+    let (ra, rb) = (run_all(&sa, n), run_all(&sb, n));
+    let mut differ = Vec::new();
+    let (mut d_time, mut d_impulse, mut compared) = (0.0_f64, 0.0_f64, 0_u64);
+    for (x, y) in ra.iter().zip(&rb) {
+        let (oa, ob) = (x.row.outcome(), y.row.outcome());
+        if oa != ob {
+            differ.push((x.row.case_id, oa, ob));
+            continue;
+        }
+        let (Some(p), Some(q)) = (&x.row.summary, &y.row.summary) else {
+            continue;
+        };
+        compared += 1;
+        let time = |s: &tether_core::Summary| s.retrieval_time_s.or(s.slack_time_s);
+        if let (Some(t1), Some(t2)) = (time(p), time(q)) {
+            d_time = d_time.max(rel(t1, t2));
+        }
+        d_impulse = d_impulse.max(rel(p.total_impulse_n_s, q.total_impulse_n_s));
+    }
+    let side = |o: &[(String, String)]| {
+        o.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(", ")
+    };
+    if args.json {
+        let ids: Vec<u64> = differ.iter().map(|d| d.0).collect();
+        println!(
+            "{}",
+            serde_json::json!({
+                "spec": args.spec, "cases": n, "a": side(&args.a), "b": side(&args.b),
+                "outcome_disagreements": differ.len(), "disagreeing_case_ids": ids,
+                "agreeing_compared": compared,
+                "max_rel_diff_time": d_time, "max_rel_diff_impulse": d_impulse,
+            })
+        );
+    } else {
+        println!("{n} cases of {}: a = [{}], b = [{}]", args.spec, side(&args.a), side(&args.b));
+        println!("outcome disagreements: {}", differ.len());
+        for (id, oa, ob) in &differ {
+            println!("  case {id}: {oa} vs {ob}");
+        }
+        println!(
+            "over {compared} agreeing cases: max relative difference {d_time:.2e} in retrieval/slack time, {d_impulse:.2e} in total impulse"
+        );
+    }
+    Ok(())
+}
