@@ -24,6 +24,7 @@
 // Index loops mirror the published formulas in these numeric kernels.
 #![allow(clippy::needless_range_loop)]
 
+pub mod adams;
 pub mod adaptive;
 pub mod ark;
 pub mod dop853;
@@ -33,6 +34,7 @@ pub mod phi;
 pub mod root;
 pub mod test_problems;
 
+pub use adams::Adams;
 pub use adaptive::Adaptive;
 pub use ark::Ark436;
 pub use dop853::Dop853;
@@ -207,6 +209,9 @@ pub enum Method {
     /// 5 evaluations of `N` per step.
     #[serde(rename = "exprk43")]
     ExpRk43,
+    /// Shampine–Gordon variable-step, variable-order Adams–Bashforth–Moulton PECE, orders
+    /// 1–12 ([`Adams`]), restarting at order 1 after each reset. 2 RHS evaluations per step.
+    Adams,
 }
 
 /// Any of the steppers, chosen at run time from a [`Method`]. Implements [`Stepper`] for
@@ -223,6 +228,8 @@ pub enum AnyStepper {
     Ark436(Ark436),
     /// See [`ExpRk43`].
     ExpRk43(ExpRk43),
+    /// See [`Adams`].
+    Adams(Adams),
 }
 
 impl AnyStepper {
@@ -233,6 +240,7 @@ impl AnyStepper {
             Method::Dop853 => AnyStepper::Dop853(Dop853::new(dim, opts)),
             Method::Ark436 => AnyStepper::Ark436(Ark436::new(dim, opts)),
             Method::ExpRk43 => AnyStepper::ExpRk43(ExpRk43::new(dim, opts)),
+            Method::Adams => AnyStepper::Adams(Adams::new(dim, opts)),
         }
     }
 }
@@ -244,6 +252,7 @@ macro_rules! any_dispatch {
             AnyStepper::Dop853($s) => $e,
             AnyStepper::Ark436($s) => $e,
             AnyStepper::ExpRk43($s) => $e,
+            AnyStepper::Adams($s) => $e,
         }
     };
 }
