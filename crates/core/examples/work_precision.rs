@@ -6,7 +6,7 @@
 //! cheapest setting of each method reaching 1e-4 in both, against today's default (dopri5 at
 //! rtol 1e-6).
 //!
-//! `cargo run --release -p tether-core --example work_precision [-- --methods dopri5,exprk43]`
+//! `cargo run --release -p tether-core --example work_precision [-- --methods dopri5,adams]`
 use std::time::Instant;
 use tether_core::ode::Method;
 use tether_core::{simulate, Params, Preset, RunOptions, Summary};
@@ -52,11 +52,12 @@ fn rel(a: f64, b: f64) -> f64 {
     }
 }
 
-const NAMES: [(Method, &str); 4] = [
+const NAMES: [(Method, &str); 5] = [
     (Method::Dopri5, "dopri5"),
     (Method::Dop853, "dop853"),
     (Method::Ark436, "ark436"),
     (Method::ExpRk43, "exprk43"),
+    (Method::Adams, "adams"),
 ];
 
 fn name(m: Method) -> &'static str {
@@ -69,7 +70,7 @@ fn methods_from_args() -> Vec<Method> {
         .iter()
         .position(|a| a == "--methods")
         .and_then(|i| args.get(i + 1).cloned())
-        .unwrap_or_else(|| "dopri5,dop853,ark436,exprk43".into());
+        .unwrap_or_else(|| "dopri5,dop853,ark436,exprk43,adams".into());
     list.split(',')
         .map(|m| {
             NAMES
@@ -128,7 +129,7 @@ fn main() {
     let mut best_lines = Vec::new();
     for preset in PRESETS {
         let rows = preset_rows(preset, &methods);
-        let (default, _) = run(preset, Method::Dopri5, 1e-6, 1e-8, 1);
+        let (default, default_ms) = run(preset, Method::Dopri5, 1e-6, 1e-8, 3);
         for &m in &methods {
             let best = rows
                 .iter()
@@ -136,21 +137,22 @@ fn main() {
                 .min_by_key(|r| r.summary.rhs_evals);
             if let Some(r) = best {
                 best_lines.push(format!(
-                    "| {preset} | {} | {:.0e} | {} | {:.1} | {:.1e} | {:.1e} | {:.2} |",
+                    "| {preset} | {} | {:.0e} | {} | {:.1} | {:.1e} | {:.1e} | {:.2} | {:.2} |",
                     name(m),
                     r.rtol,
                     r.summary.rhs_evals,
                     r.wall_ms,
                     r.err_time,
                     r.err_impulse,
-                    default.rhs_evals as f64 / r.summary.rhs_evals as f64
+                    default.rhs_evals as f64 / r.summary.rhs_evals as f64,
+                    default_ms / r.wall_ms
                 ));
             }
         }
     }
     println!("\n#### Cheapest setting reaching {TARGET:.0e} in time and impulse\n");
-    println!("| preset | method | rtol | RHS evals | wall ms | err time | err impulse | RHS ratio vs dopri5 1e-6 |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("| preset | method | rtol | RHS evals | wall ms | err time | err impulse | RHS ratio vs dopri5 1e-6 | wall ratio vs dopri5 1e-6 |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for l in best_lines {
         println!("{l}");
     }

@@ -175,11 +175,10 @@ pub struct Adams {
     hold: f64,
     /// Start phase: raise the order and double h at each step.
     phase1: bool,
-    /// Dense output of the last accepted step: φ₁…φₖₒₗ𝒹₊₁ and ψ₁…ψₖₒₗ𝒹 at acceptance, and
-    /// yₙ − y(tₙ) of the interpolating polynomial.
-    dense_phi: Vec<f64>,
-    dense_psi: [f64; COLS],
-    dense_fix: Vec<f64>,
+    /// Dense output of the last accepted step in power form: y(t) = Σₘ Cₘ σᵐ,
+    /// σ = (t − t)/`dense_h`, m = 0…kₒₗ𝒹+1, Cₘ at `m * n` (the continuity term included).
+    dense: Vec<f64>,
+    dense_h: f64,
     /// Attempts since the last reset.
     attempts: u64,
     last_rejected: bool,
@@ -216,9 +215,8 @@ impl Adams {
             h: 0.0,
             hold: 0.0,
             phase1: true,
-            dense_phi: vec![0.0; COLS * dim],
-            dense_psi: [0.0; COLS],
-            dense_fix: vec![0.0; dim],
+            dense: vec![0.0; (COLS + 1) * dim],
+            dense_h: 0.0,
             attempts: 0,
             last_rejected: false,
             bad_start: false,
@@ -538,47 +536,33 @@ impl Adams {
         self.t_prev = self.t;
         self.t = t_new;
         self.stats.steps += 1;
-        let m = (self.kold + 1) * self.n;
-        self.dense_phi[..m].copy_from_slice(&self.phi[..m]);
-        self.dense_psi = self.coef.psi;
-        let mut fix = std::mem::take(&mut self.dense_fix);
-        self.polynomial(self.t_prev, &mut fix);
-        for (d, yo) in fix.iter_mut().zip(&self.y_old) {
-            *d = yo - *d;
-        }
-        self.dense_fix = fix;
+        self.build_dense(h);
     }
 
-    /// The last step's interpolating polynomial at `t` (STEP's INTRP), without the
-    /// continuity term.
-    fn polynomial(&self, t: f64, out: &mut [f64]) {
+    /// Writes the power-form coefficients of the last step's interpolating polynomial
+    /// (STEP's INTRP: y(t) = yₙ₊₁ + hᵢ Σᵢ gᵢ(hᵢ) φᵢ, hᵢ = σh, with gᵢ polynomials in σ), then
+    /// folds in the continuity term (1 − s)(yₙ − y(tₙ)) = −σ(yₙ − y(tₙ)).
+    fn build_dense(&mut self, h: f64) {
         let (n, ki) = (self.n, self.kold + 1);
-        let hi = t - self.t;
-        let mut w = [0.0; COLS + 1];
-        let mut g = [0.0; COLS + 1];
-        for i in 1..=ki {
-            w[i] = 1.0 / i as f64;
-        }
-        g[1] = 1.0;
-        let mut term = 0.0;
-        for j in 2..=ki {
-            let psi = self.dense_psi[j - 1];
-            let (gamma, eta) = ((hi + term) / psi, hi / psi);
-            for i in 1..=ki + 1 - j {
-                w[i] = gamma * w[i] - eta * w[i + 1];
-            }
-            g[j] = w[1];
-            term = psi;
-        }
-        out.fill(0.0);
-        for i in (1..=ki).rev() {
-            let col = &self.dense_phi[(i - 1) * n..i * n];
-            for l in 0..n {
-                out[l] += g[i] * col[l];
+        let g = intrp_coefficients(&self.coef.psi, h, ki);
+        self.dense_h = h;
+        self.dense[..n].copy_from_slice(&self.y);
+        for m in 1..=ki {
+            let c = &mut self.dense[m * n..(m + 1) * n];
+            c.fill(0.0);
+            for i in m..=ki {
+                let a = h * g[i][m - 1];
+                let col = &self.phi[(i - 1) * n..i * n];
+                c.iter_mut().zip(col).for_each(|(c, p)| *c += a * p);
             }
         }
+        // yₙ − y(σ = −1), subtracted from C₁.
         for l in 0..n {
-            out[l] = self.y[l] + hi * out[l];
+            let mut at_prev = 0.0;
+            for m in (0..=ki).rev() {
+                at_prev = -at_prev + self.dense[m * n + l];
+            }
+            self.dense[n + l] -= self.y_old[l] - at_prev;
         }
     }
 
@@ -605,6 +589,36 @@ impl Adams {
         }
         self.h = factor * h;
     }
+}
+
+/// INTRP's integration coefficients gᵢ(hᵢ), i = 1…`ki`, as polynomials in σ = hᵢ/h:
+/// `g[i][m]` = [σᵐ] gᵢ. Same recurrence as INTRP (w ← γw − ηw₊₁ with γ = (hᵢ + ψⱼ₋₂)/ψⱼ₋₁,
+/// η = hᵢ/ψⱼ₋₁, both linear in σ), carried out on coefficient arrays.
+fn intrp_coefficients(psi: &[f64; COLS], h: f64, ki: usize) -> [[f64; COLS + 1]; COLS + 1] {
+    let mut w = [[0.0; COLS + 1]; COLS + 1];
+    let mut g = [[0.0; COLS + 1]; COLS + 1];
+    for i in 1..=ki {
+        w[i][0] = 1.0 / i as f64;
+    }
+    g[1][0] = 1.0;
+    let mut term = 0.0;
+    for j in 2..=ki {
+        let (a, b) = (h / psi[j - 1], term / psi[j - 1]);
+        for i in 1..=ki + 1 - j {
+            // Degree j-2 -> j-1; descending m reads the old lower coefficients.
+            for m in (0..j).rev() {
+                let lower = if m > 0 {
+                    w[i][m - 1] - w[i + 1][m - 1]
+                } else {
+                    0.0
+                };
+                w[i][m] = b * w[i][m] + a * lower;
+            }
+        }
+        g[j] = w[1];
+        term = psi[j - 1];
+    }
+    g
 }
 
 impl<S: OdeSystem + ?Sized> Stepper<S> for Adams {
@@ -669,10 +683,12 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Adams {
             out.copy_from_slice(&self.y);
             return;
         }
-        self.polynomial(t, out);
-        let s = (t - self.t_prev) / (self.t - self.t_prev);
-        for l in 0..self.n {
-            out[l] += (1.0 - s) * self.dense_fix[l];
+        let (n, ki) = (self.n, self.kold + 1);
+        out.copy_from_slice(&self.dense[ki * n..(ki + 1) * n]);
+        let sigma = (t - self.t) / self.dense_h;
+        for m in (0..=self.kold).rev() {
+            let c = &self.dense[m * n..(m + 1) * n];
+            out.iter_mut().zip(c).for_each(|(o, c)| *o = *o * sigma + c);
         }
     }
     fn stats(&self) -> Stats {
