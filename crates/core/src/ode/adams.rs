@@ -179,6 +179,9 @@ pub struct Adams {
     /// σ = (t − t)/`dense_h`, m = 0…kₒₗ𝒹+1, Cₘ at `m * n` (the continuity term included).
     dense: Vec<f64>,
     dense_h: f64,
+    /// Scratch of `build_dense`.
+    poly_w: PolyTable,
+    poly_g: PolyTable,
     /// Attempts since the last reset.
     attempts: u64,
     last_rejected: bool,
@@ -217,6 +220,8 @@ impl Adams {
             phase1: true,
             dense: vec![0.0; (COLS + 1) * dim],
             dense_h: 0.0,
+            poly_w: [[0.0; COLS + 1]; COLS + 1],
+            poly_g: [[0.0; COLS + 1]; COLS + 1],
             attempts: 0,
             last_rejected: false,
             bad_start: false,
@@ -544,7 +549,9 @@ impl Adams {
     /// folds in the continuity term (1 − s)(yₙ − y(tₙ)) = −σ(yₙ − y(tₙ)).
     fn build_dense(&mut self, h: f64) {
         let (n, ki) = (self.n, self.kold + 1);
-        let g = intrp_coefficients(&self.coef.psi, h, ki);
+        let (w, g) = (&mut self.poly_w, &mut self.poly_g);
+        intrp_coefficients(&self.coef.psi, h, ki, w, g);
+        let g = &self.poly_g;
         self.dense_h = h;
         self.dense[..n].copy_from_slice(&self.y);
         for m in 1..=ki {
@@ -591,15 +598,21 @@ impl Adams {
     }
 }
 
-/// INTRP's integration coefficients gᵢ(hᵢ), i = 1…`ki`, as polynomials in σ = hᵢ/h:
-/// `g[i][m]` = [σᵐ] gᵢ. Same recurrence as INTRP (w ← γw − ηw₊₁ with γ = (hᵢ + ψⱼ₋₂)/ψⱼ₋₁,
-/// η = hᵢ/ψⱼ₋₁, both linear in σ), carried out on coefficient arrays.
-fn intrp_coefficients(psi: &[f64; COLS], h: f64, ki: usize) -> [[f64; COLS + 1]; COLS + 1] {
-    let mut w = [[0.0; COLS + 1]; COLS + 1];
-    let mut g = [[0.0; COLS + 1]; COLS + 1];
+/// Square table of polynomial coefficients, `[i][m]` = [σᵐ] of the i-th polynomial.
+type PolyTable = [[f64; COLS + 1]; COLS + 1];
+
+/// INTRP's integration coefficients gᵢ(hᵢ), i = 1…`ki`, as polynomials in σ = hᵢ/h into
+/// `g` (`g[i][m]` = [σᵐ] gᵢ; `w` is scratch). Same recurrence as INTRP (w ← γw − ηw₊₁ with
+/// γ = (hᵢ + ψⱼ₋₂)/ψⱼ₋₁, η = hᵢ/ψⱼ₋₁, both linear in σ), carried out on coefficient arrays;
+/// only rows 1…ki and columns 0…ki−1 are written.
+fn intrp_coefficients(psi: &[f64; COLS], h: f64, ki: usize, w: &mut PolyTable, g: &mut PolyTable) {
+    for i in 1..=ki + 1 {
+        w[i][..=ki].fill(0.0);
+    }
     for i in 1..=ki {
         w[i][0] = 1.0 / i as f64;
     }
+    g[1][..ki].fill(0.0);
     g[1][0] = 1.0;
     let mut term = 0.0;
     for j in 2..=ki {
@@ -615,10 +628,9 @@ fn intrp_coefficients(psi: &[f64; COLS], h: f64, ki: usize) -> [[f64; COLS + 1];
                 w[i][m] = b * w[i][m] + a * lower;
             }
         }
-        g[j] = w[1];
+        g[j][..ki].copy_from_slice(&w[1][..ki]);
         term = psi[j - 1];
     }
-    g
 }
 
 impl<S: OdeSystem + ?Sized> Stepper<S> for Adams {
@@ -835,12 +847,18 @@ mod tests {
         }
     }
 
-    #[test]
-    fn stats_and_counts() {
+    /// The unit harmonic oscillator and a stepper reset to its initial state.
+    fn started_oscillator(opts: StepperOptions) -> (HarmonicOscillator, Adams) {
         let mut sys = HarmonicOscillator::new(1.0);
-        let mut st = Adams::new(2, StepperOptions::with_tol(1e-8, 1e-8));
+        let mut st = Adams::new(2, opts);
         let init = sys.y0();
         st.reset(&mut sys, 0.0, &init);
+        (sys, st)
+    }
+
+    #[test]
+    fn stats_and_counts() {
+        let (mut sys, mut st) = started_oscillator(StepperOptions::with_tol(1e-8, 1e-8));
         while Stepper::<HarmonicOscillator>::t(&st) < 10.0 {
             st.step(&mut sys, 10.0).unwrap();
         }
@@ -857,10 +875,7 @@ mod tests {
 
     #[test]
     fn reset_restarts_at_order_one() {
-        let mut sys = HarmonicOscillator::new(1.0);
-        let mut st = Adams::new(2, StepperOptions::with_tol(1e-8, 1e-8));
-        let init = sys.y0();
-        st.reset(&mut sys, 0.0, &init);
+        let (mut sys, mut st) = started_oscillator(StepperOptions::with_tol(1e-8, 1e-8));
         for _ in 0..30 {
             st.step(&mut sys, 100.0).unwrap();
         }
@@ -882,10 +897,7 @@ mod tests {
             max_steps: 5,
             ..StepperOptions::with_tol(1e-8, 1e-8)
         };
-        let mut sys = HarmonicOscillator::new(1.0);
-        let mut st = Adams::new(2, opts);
-        let init = sys.y0();
-        st.reset(&mut sys, 0.0, &init);
+        let (mut sys, mut st) = started_oscillator(opts);
         let err = loop {
             if let Err(e) = st.step(&mut sys, 100.0) {
                 break e;
