@@ -34,7 +34,6 @@ pub mod phi;
 pub mod root;
 pub mod test_problems;
 
-pub use adams::Adams;
 pub use adaptive::Adaptive;
 pub use ark::Ark436;
 pub use dop853::Dop853;
@@ -210,7 +209,8 @@ pub enum Method {
     #[serde(rename = "exprk43")]
     ExpRk43,
     /// Shampine–Gordon variable-step, variable-order Adams–Bashforth–Moulton PECE, orders
-    /// 1–12 ([`Adams`]), restarting at order 1 after each reset. 2 RHS evaluations per step.
+    /// 1–12 ([`adams::Adams`]), restarting at order 1 after each reset. 2 RHS evaluations per
+    /// step.
     Adams,
 }
 
@@ -228,8 +228,8 @@ pub enum AnyStepper {
     Ark436(Ark436),
     /// See [`ExpRk43`].
     ExpRk43(ExpRk43),
-    /// See [`Adams`].
-    Adams(Adams),
+    /// See [`adams::Adams`].
+    Adams(adams::Adams),
 }
 
 impl AnyStepper {
@@ -240,7 +240,7 @@ impl AnyStepper {
             Method::Dop853 => AnyStepper::Dop853(Dop853::new(dim, opts)),
             Method::Ark436 => AnyStepper::Ark436(Ark436::new(dim, opts)),
             Method::ExpRk43 => AnyStepper::ExpRk43(ExpRk43::new(dim, opts)),
-            Method::Adams => AnyStepper::Adams(Adams::new(dim, opts)),
+            Method::Adams => AnyStepper::Adams(adams::Adams::new(dim, opts)),
         }
     }
 }
