@@ -11,6 +11,8 @@ mod hardening;
 mod nightly;
 #[path = "cli/simulate.rs"]
 mod simulate;
+#[path = "cli/stopping.rs"]
+mod stopping;
 #[path = "cli/study.rs"]
 mod study;
 #[path = "cli/tuning.rs"]

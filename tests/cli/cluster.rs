@@ -5,18 +5,19 @@
 //! another worker is live (and never deleting files it did not write), `status` of an
 //! incomplete dataset (exit 3), and `merge` of two static shards. Every final dataset is
 //! compared with a one-process run of the same spec, part file by part file, byte for byte.
-//! (The same scenarios on a real Slurm cluster: scripts/slurm/test.sh.)
+//! (The same scenarios on a real Slurm cluster: scripts/slurm/test.sh.) The helpers that start
+//! and inspect workers are shared with `stopping`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use tether_runner::study::dataset::list_parts;
 
-fn bin() -> PathBuf {
+pub(crate) fn bin() -> PathBuf {
     assert_cmd::cargo::cargo_bin("tether")
 }
 
-fn s(p: &Path) -> &str {
+pub(crate) fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
@@ -57,17 +58,17 @@ cases_per_part = 16
 "initial.alpha_rad" = { dist = "uniform", lo = -0.15, hi = -0.05 }
 "#;
 
-fn write_spec(dir: &Path, name: &str, text: &str) -> PathBuf {
+pub(crate) fn write_spec(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
     p
 }
 
-fn run(args: &[&str]) -> std::process::Output {
+pub(crate) fn run(args: &[&str]) -> std::process::Output {
     Command::new(bin()).args(args).output().unwrap()
 }
 
-fn run_ok(args: &[&str]) -> String {
+pub(crate) fn run_ok(args: &[&str]) -> String {
     let o = run(args);
     assert!(
         o.status.success(),
@@ -78,7 +79,7 @@ fn run_ok(args: &[&str]) -> String {
     String::from_utf8_lossy(&o.stdout).to_string()
 }
 
-fn spawn(spec: &Path, out: &Path, threads: &str) -> Child {
+pub(crate) fn spawn(spec: &Path, out: &Path, threads: &str) -> Child {
     Command::new(bin())
         .args([
             "study",
@@ -97,7 +98,7 @@ fn spawn(spec: &Path, out: &Path, threads: &str) -> Child {
 }
 
 /// `(part number, bytes)` of every case and trajectory part file and part record.
-fn files(dir: &Path) -> Vec<(String, u64, Vec<u8>)> {
+pub(crate) fn files(dir: &Path) -> Vec<(String, u64, Vec<u8>)> {
     let mut out = Vec::new();
     for sub in ["cases", "trajectories"] {
         for (p, path) in list_parts(&dir.join(sub)).unwrap() {
@@ -113,7 +114,7 @@ fn files(dir: &Path) -> Vec<(String, u64, Vec<u8>)> {
     out
 }
 
-fn status(dir: &Path) -> (Option<i32>, serde_json::Value) {
+pub(crate) fn status(dir: &Path) -> (Option<i32>, serde_json::Value) {
     let o = run(&["study", "status", s(dir), "--json"]);
     let v = serde_json::from_slice(&o.stdout).unwrap_or(serde_json::Value::Null);
     (o.status.code(), v)
@@ -121,11 +122,11 @@ fn status(dir: &Path) -> (Option<i32>, serde_json::Value) {
 
 /// Rows finished: in part files plus in journals (read in this process: polling must not load
 /// the machine).
-fn progress(dir: &Path) -> u64 {
+pub(crate) fn progress(dir: &Path) -> u64 {
     tether_runner::study::status::rows_done(dir).unwrap_or(0)
 }
 
-fn wait_for(what: &str, limit_s: u64, mut cond: impl FnMut() -> bool) {
+pub(crate) fn wait_for(what: &str, limit_s: u64, mut cond: impl FnMut() -> bool) {
     let t0 = Instant::now();
     while !cond() {
         assert!(
@@ -140,7 +141,7 @@ fn leases(dir: &Path) -> usize {
     std::fs::read_dir(dir.join("leases")).map_or(0, |r| r.count())
 }
 
-fn assert_clean(dir: &Path) {
+pub(crate) fn assert_clean(dir: &Path) {
     for sub in ["leases", "journal", ".tmp"] {
         let left: Vec<_> = std::fs::read_dir(dir.join(sub)).unwrap().collect();
         assert!(left.is_empty(), "{sub}/ not empty: {left:?}");

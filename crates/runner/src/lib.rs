@@ -36,15 +36,29 @@ pub struct InputError(pub String);
 #[error("{0}")]
 pub struct Incomplete(pub String);
 
+/// A run stopped by a signal: exit code 128 + the signal, as a shell reports it.
+#[derive(Debug, thiserror::Error)]
+#[error("{message}")]
+pub struct Interrupted {
+    /// The signal (SIGINT 2, SIGTERM 15).
+    pub signal: i32,
+    /// What was kept and how to continue.
+    pub message: String,
+}
+
 /// A comparison found a regression (exit code 1, after the comparison was printed).
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 pub struct Regression(pub String);
 
 /// Exit code for an error: 2 for bad input (parameters, study specs, usage, unusable paths,
-/// inconsistent datasets), 3 for an incomplete dataset, 1 for runtime faults.
+/// inconsistent datasets), 3 for an incomplete dataset, 128 + signal for a run stopped by a
+/// signal, 1 for runtime faults.
 pub fn exit_code(err: &anyhow::Error) -> i32 {
     for cause in err.chain() {
+        if let Some(i) = cause.downcast_ref::<Interrupted>() {
+            return 128 + i.signal;
+        }
         if cause.is::<config::ConfigError>() || cause.is::<InputError>() {
             return 2;
         }

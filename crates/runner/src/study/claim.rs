@@ -7,6 +7,9 @@
 //! When nothing is claimable but some part is still held by a live worker (another process, or
 //! this one's other threads), the answer is [`Next::Wait`]: the run waits for that part to be
 //! finished or for its lease to go stale, so a run that returns has left its scope complete.
+//!
+//! A study that stopped early (see `stop`) ends at its last kept part: the claimer claims no
+//! part beyond it and hands out no further id of a part beyond it that it had claimed.
 
 use super::exec::Shard;
 use super::journal::{self, Recovered};
@@ -15,7 +18,11 @@ use super::lease;
 use super::spec::Study;
 use anyhow::Result;
 use std::collections::BTreeSet;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
+
+/// The value of a claimer's `last_part` while the study has not stopped.
+pub const NOT_STOPPED: u64 = u64::MAX;
 
 /// The parts a run works on: `first + k·stride` for k < count.
 #[derive(Debug, Clone, Copy)]
@@ -99,6 +106,7 @@ pub struct Claimed {
 }
 
 struct Current {
+    part: u64,
     next_id: u64,
     end: u64,
     skip: BTreeSet<u64>,
@@ -122,15 +130,23 @@ pub struct Claimer<'a> {
     study: &'a Study,
     scope: Scope,
     cursor: Mutex<Cursor>,
+    last_part: &'a AtomicU64,
 }
 
 impl<'a> Claimer<'a> {
-    /// A claimer over `scope`.
-    pub fn new(layout: &'a Layout, study: &'a Study, scope: Scope) -> Claimer<'a> {
+    /// A claimer over `scope`, up to part `last_part` ([`NOT_STOPPED`]: every part; the
+    /// writer lowers it when the study stops).
+    pub fn new(
+        layout: &'a Layout,
+        study: &'a Study,
+        scope: Scope,
+        last_part: &'a AtomicU64,
+    ) -> Claimer<'a> {
         Claimer {
             layout,
             study,
             scope,
+            last_part,
             cursor: Mutex::new(Cursor {
                 low: 0,
                 next: 0,
@@ -152,8 +168,9 @@ impl<'a> Claimer<'a> {
             if c.closed {
                 return Ok(Next::Done);
             }
+            let last = self.last_part.load(Ordering::SeqCst);
             if let Some(cur) = c.current.as_mut() {
-                while cur.next_id < cur.end {
+                while cur.part <= last && cur.next_id < cur.end {
                     let id = cur.next_id;
                     cur.next_id += 1;
                     if !cur.skip.contains(&id) {
@@ -167,6 +184,7 @@ impl<'a> Claimer<'a> {
                     let range = self.study.part_range(claimed.part);
                     let skip = claimed.recovered.rows.iter().map(|r| r.0).collect();
                     c.current = Some(Current {
+                        part: claimed.part,
                         next_id: range.start,
                         end: range.end,
                         skip,
@@ -194,8 +212,11 @@ impl<'a> Claimer<'a> {
     fn claim_next(&self, c: &mut Cursor) -> Result<Option<Claimed>> {
         while c.next < self.scope.len() {
             let k = c.next;
-            c.next += 1;
             let p = self.scope.part(k);
+            if p > self.last_part.load(Ordering::SeqCst) {
+                break; // the study stopped before part p
+            }
+            c.next += 1;
             if self.layout.cases(p).exists() {
                 if k == c.low {
                     c.low += 1;

@@ -2,16 +2,19 @@
 //! scope (the whole study, or a static `--shard`) on a rayon pool. Worker threads take case ids
 //! from a shared claimer (see `claim`: parts are claimed with leases, so any number of processes
 //! can work on one directory), a writer thread journals and publishes parts (see `writer`), and
-//! the first Ctrl-C / SIGTERM stops the run within a fraction of a second: claiming stops,
-//! finished rows are journaled, leases are released, the run record and manifest are written
-//! and the process exits 128 + signal without waiting for the cases in flight (a second signal
-//! exits at once).
+//! the first Ctrl-C / SIGTERM stops the run within a fraction of a second: claiming stops, the
+//! cases in flight are cancelled (within a step), finished rows are journaled, leases are
+//! released, the run record and manifest are written and the run ends with an [`Interrupted`]
+//! error, which the binary turns into exit status 128 + signal (a second signal exits at once).
 //!
 //! Exactly-once after any interruption: a part's rows are a pure function of the spec, a part
 //! file is renamed into `cases/` only when complete, and a journal keeps the finished rows of a
 //! part in progress; whoever claims the part next continues from them.
+//!
+//! A study with a `[study] stop` rule is decided at each part boundary by the writer (see
+//! `stop` and `writer`); the run then ends at the stop, like any run whose scope is done.
 
-use super::claim::{Claimer, Next, Scope};
+use super::claim::{Claimer, Next, Scope, NOT_STOPPED};
 use super::dataset::CaseRow;
 use super::integrity::{scan, Check};
 use super::layout::{clean_tmp, parse_part_file, Layout, Owner};
@@ -19,12 +22,13 @@ use super::lease;
 use super::manifest::{self, RunRecord};
 use super::progress::Progress;
 use super::spec::Study;
+use super::stop::{discard_beyond, Boundaries};
 use super::writer::{Msg, Writer};
-use crate::InputError;
+use crate::{InputError, Interrupted};
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime};
 use tether_core::{RunOptions, Trajectory};
@@ -232,6 +236,19 @@ struct Tally {
     cases_run: u64,
 }
 
+/// What a run works with: the study, its directory and scope, and the shared state of the
+/// worker threads and the writer.
+struct Run<'a> {
+    study: &'a Study,
+    cfg: &'a RunConfig,
+    layout: &'a Layout,
+    scope: Scope,
+    progress: &'a Mutex<Progress>,
+    signals: &'a Signals,
+    /// The last part of the study ([`NOT_STOPPED`] until a stop rule stops it).
+    last_part: &'a AtomicU64,
+}
+
 /// Runs the study's scope into `cfg.out`, together with any other workers there.
 pub fn run_study(study: &Study, cfg: &RunConfig) -> Result<()> {
     if study.parts() > MAX_PARTS {
@@ -244,9 +261,55 @@ pub fn run_study(study: &Study, cfg: &RunConfig) -> Result<()> {
         ))
         .into());
     }
+    discard_beyond_a_stop(study, &Layout::new(&cfg.out));
     let (layout, _) = super::init::prepare(study, &cfg.out, cfg.force, cfg.resume)?;
     clean_tmp(&layout);
     let scope = Scope::new(study, cfg.shard);
+    let mut boundaries = Boundaries::new(&layout, study);
+    let last_part = AtomicU64::new(NOT_STOPPED);
+    if let Some(rec) = boundaries
+        .as_mut()
+        .map(Boundaries::advance)
+        .transpose()?
+        .flatten()
+    {
+        last_part.store(rec.last_part, Ordering::SeqCst);
+    }
+    let progress = Mutex::new(progress_of(study, cfg, &layout, scope)?);
+    let signals = Signals::install()?;
+    quiet_case_panics();
+    let mut tally = Tally {
+        started: SystemTime::now(),
+        t0: Instant::now(),
+        parts_written: 0,
+        cases_run: 0,
+    };
+    let run = Run {
+        study,
+        cfg,
+        layout: &layout,
+        scope,
+        progress: &progress,
+        signals: &signals,
+        last_part: &last_part,
+    };
+    let res = execute(&run, &mut tally, boundaries);
+    if let Ok(p) = progress.lock() {
+        p.finish();
+    }
+    conclude(&run, &tally, res)
+}
+
+/// A directory of this spec that stopped keeps no part beyond its stop (a worker killed
+/// between recording the stop and removing them leaves some; they would make it inconsistent).
+fn discard_beyond_a_stop(study: &Study, layout: &Layout) {
+    if let Ok(Some(rec)) = super::stop::read_record(layout, study) {
+        discard_beyond(layout, rec.last_part);
+    }
+}
+
+/// The progress display, starting from the rows of the scope already on disk.
+fn progress_of(study: &Study, cfg: &RunConfig, layout: &Layout, scope: Scope) -> Result<Progress> {
     let before = scan(&layout.root, Check::Sizes)?;
     let mine = before.parts.iter().filter(|p| scope.contains(p.part));
     let (rows, slack, failed) = mine.fold((0, 0, 0), |(r, s, f), p| {
@@ -256,96 +319,76 @@ pub fn run_study(study: &Study, cfg: &RunConfig) -> Result<()> {
             f + p.outcomes.get("failed").copied().unwrap_or(0),
         )
     });
-    let in_scope = scope.cases(study);
-    let progress = Mutex::new(Progress::new(
+    Ok(Progress::new(
         study.name(),
-        in_scope,
+        scope.cases(study),
         rows,
         slack,
         failed,
         cfg.quiet,
-    ));
-    let signals = Signals::install()?;
-    quiet_case_panics();
-    let mut tally = Tally {
-        started: SystemTime::now(),
-        t0: Instant::now(),
-        parts_written: 0,
-        cases_run: 0,
+    ))
+}
+
+/// Ends a run: the run record and manifest, then the report, the error, or (on a signal) an
+/// [`Interrupted`] error carrying the exit status 128 + signal.
+fn conclude(run: &Run, tally: &Tally, res: Result<Option<i32>>) -> Result<()> {
+    let (study, cfg) = (run.study, run.cfg);
+    let status = match &res {
+        Ok(Some(_)) => "interrupted",
+        Ok(None) => "complete",
+        Err(_) => "error",
     };
-    let interrupted = |tally: &Tally, sig: i32| -> std::convert::Infallible {
-        if let Ok(p) = progress.lock() {
-            p.finish();
-        }
-        let m = finish(study, cfg, &layout, tally, "interrupted");
-        let shown = cfg.out.display();
-        match m {
-            Ok(m) => eprintln!(
-                "interrupted: {} of {} cases on disk in {shown}; run `tether study run SPEC --out {shown}` again to finish (any number of workers may)",
-                m.cases_on_disk, m.cases_total
-            ),
-            Err(e) => eprintln!("interrupted; {shown}: {e:#}"),
-        }
-        std::process::exit(128 + sig); // 128 + the signal, as a shell reports it
-    };
-    let res = execute(
-        study,
-        cfg,
-        &layout,
-        scope,
-        &progress,
-        &signals,
-        &mut tally,
-        &interrupted,
-    );
-    if let Ok(p) = progress.lock() {
-        p.finish();
-    }
-    let status = if res.is_err() { "error" } else { "complete" };
-    let m = finish(study, cfg, &layout, &tally, status);
-    if let Err(e) = res {
-        return Err(e.context(format!(
+    let m = finish(run, tally, status);
+    match res {
+        Err(e) => Err(e.context(format!(
             "study `{}`: writing {} failed; finished parts and journaled rows are kept: run the same command again to continue",
             study.name(),
             cfg.out.display()
-        )));
+        ))),
+        Ok(Some(signal)) => {
+            let shown = cfg.out.display();
+            let message = match m {
+                Ok(m) => format!(
+                    "interrupted: {} of {} cases on disk in {shown}; run `tether study run SPEC --out {shown}` again to finish (any number of workers may)",
+                    m.cases_on_disk, m.cases_total
+                ),
+                Err(e) => format!("interrupted; {shown}: {e:#}"),
+            };
+            Err(Interrupted { signal, message }.into())
+        }
+        Ok(None) => report(study, cfg, &m?, tally),
     }
-    let m = m?;
-    report(study, cfg, &m, &tally)
 }
 
-/// The pool, the writer and the claimer; returns when the scope is done or on the first error.
-/// On a signal it calls `interrupted` as soon as the writer has journaled and released, without
-/// waiting for the cases in flight.
-#[allow(clippy::too_many_arguments)]
-fn execute(
-    study: &Study,
-    cfg: &RunConfig,
-    layout: &Layout,
-    scope: Scope,
-    progress: &Mutex<Progress>,
-    signals: &Signals,
-    tally: &mut Tally,
-    interrupted: &dyn Fn(&Tally, i32) -> std::convert::Infallible,
-) -> Result<()> {
+/// The pool, the writer and the claimer; returns when the scope is done (None), on a signal
+/// (Some(signal), as soon as the writer has journaled and released and the cases in flight are
+/// cancelled), or on the first error.
+fn execute(run: &Run, tally: &mut Tally, boundaries: Option<Boundaries>) -> Result<Option<i32>> {
+    let threads = run.cfg.threads;
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(cfg.threads)
+        .num_threads(threads)
         .thread_name(|i| format!("tether-case-{i}"))
         .build()?;
-    let claimer = Claimer::new(layout, study, scope);
+    let claimer = Claimer::new(run.layout, run.study, run.scope, run.last_part);
     let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
-    let stop = &signals.stop;
-    let (tx, rx) = mpsc::sync_channel::<Msg>(4 * cfg.threads + 64);
+    let stop = &run.signals.stop;
+    let (tx, rx) = mpsc::sync_channel::<Msg>(4 * threads + 64);
     std::thread::scope(|sc| {
         let writer = sc.spawn(|| {
-            let mut w = Writer::new(layout, study, progress);
+            let mut w = Writer::new(
+                run.layout,
+                run.study,
+                run.progress,
+                boundaries,
+                run.last_part,
+            );
             let r = w.run(rx, stop);
             (r, w.parts_written, w.cases_run)
         });
-        let (claimer, failure) = (&claimer, &failure);
+        let (claimer, failure, study) = (&claimer, &failure, run.study);
         let workers = sc.spawn(move || {
             pool.scope(|s| {
-                for _ in 0..cfg.threads {
+                for _ in 0..threads {
                     let tx = tx.clone();
                     s.spawn(move |_| work(study, claimer, &tx, stop, failure));
                 }
@@ -364,14 +407,11 @@ fn execute(
         if r.is_err() {
             stop.store(true, Ordering::SeqCst);
         }
-        if r.is_err() || signals.received().is_some() {
+        if r.is_err() || run.signals.received().is_some() {
             claimer.close();
         }
-        if let (Ok(()), Some(sig)) = (&r, signals.received()) {
-            match interrupted(tally, sig) {} // exits: cases in flight are abandoned
-        }
-        let _ = workers.join();
-        r
+        let _ = workers.join(); // `stop` cancels the cases in flight within a step
+        r.map(|()| run.signals.received())
     })
 }
 
@@ -415,15 +455,14 @@ fn work(
 }
 
 /// Cleans up, writes the run record and a fresh manifest.
-fn finish(
-    study: &Study,
-    cfg: &RunConfig,
-    layout: &Layout,
-    tally: &Tally,
-    status: &str,
-) -> Result<manifest::Manifest> {
+fn finish(run: &Run, tally: &Tally, status: &str) -> Result<manifest::Manifest> {
+    let (study, layout) = (run.study, run.layout);
     clean_tmp(layout);
     remove_leftovers(layout, study);
+    let last = run.last_part.load(Ordering::SeqCst);
+    if last != NOT_STOPPED {
+        discard_beyond(layout, last); // published by another worker before it saw the stop
+    }
     let wall = tally.t0.elapsed().as_secs_f64();
     let me = Owner::me();
     let record = RunRecord {
@@ -431,8 +470,8 @@ fn finish(
         finished_utc: utc(SystemTime::now()),
         host: me.hostname.clone(),
         pid: me.pid,
-        threads: cfg.threads,
-        shard: cfg.shard,
+        threads: run.cfg.threads,
+        shard: run.cfg.shard,
         parts_written: tally.parts_written,
         cases_run: tally.cases_run,
         wall_s: wall,
@@ -492,6 +531,9 @@ fn report(study: &Study, cfg: &RunConfig, m: &manifest::Manifest, t: &Tally) -> 
         m.status
     );
     crate::outln!("  outcomes: {}; slack in {}", by.join(", "), m.slack_cases);
+    if let Some(line) = super::stop::describe(study, m.stopped.as_ref(), m.status == "complete") {
+        crate::outln!("  {line}");
+    }
     let wall = t.t0.elapsed().as_secs_f64();
     crate::outln!(
         "  this run: {} cases in {wall:.1} s on {} threads = {:.1} cases/s",

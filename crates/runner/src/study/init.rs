@@ -200,7 +200,7 @@ fn force_clear(out: &Path) -> Result<()> {
             }
         }
     }
-    for top in ["study.toml", "manifest.json"] {
+    for top in ["study.toml", "manifest.json", "stop.json"] {
         let p = out.join(top);
         if p.exists() && ours(top, &p) {
             remove(&p)?;
@@ -262,6 +262,7 @@ fn ours(kind: &str, path: &Path) -> bool {
                 .as_str()
                 .is_some_and(|f| f.starts_with("tether-study/"))
         }),
+        "stop.json" => json().is_some_and(|v| v["format"] == "tether-stop/1"),
         "study.toml" => {
             let t = text();
             t.contains("# tether study `") && t.contains("# spec sha256 ")

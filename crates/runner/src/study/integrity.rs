@@ -100,6 +100,8 @@ pub struct Scan {
     pub leases: Vec<LeaseInfo>,
     /// Journals of parts in progress: (part, bytes).
     pub journals: Vec<(u64, u64)>,
+    /// Where the study stopped (`stop.json`): parts beyond its last part are not expected.
+    pub stopped: Option<super::stop::StopRecord>,
 }
 
 /// A dataset that passed [`open_verified`].
@@ -178,8 +180,11 @@ pub fn scan(dir: &Path, check: Check) -> Result<Scan> {
     )?;
     check_folder(&layout, &study, "parts", "json", &parts, &mut problems)?;
     parts.sort_by_key(|r| r.part);
-    let (missing, missing_first) = gaps(&study, &parts);
+    let stopped = stop_record(&layout, &study, &mut parts, &mut problems);
+    let expected = stopped.as_ref().map_or(study.parts(), |r| r.last_part + 1);
+    let (missing, missing_first) = gaps(expected, &parts);
     Ok(Scan {
+        stopped,
         leases: leases(&layout)?,
         journals: journals(&layout)?,
         layout,
@@ -431,12 +436,42 @@ fn check_folder(
     Ok(())
 }
 
-/// Count and first few of the parts not on disk.
-fn gaps(study: &Study, parts: &[PartRecord]) -> (u64, Vec<u64>) {
-    let missing = study.parts() - parts.len() as u64;
+/// The stop record, if valid; finished parts beyond it are taken out of `parts` as problems
+/// (a worker removes them; they exist only between a stop and its clean-up).
+fn stop_record(
+    layout: &Layout,
+    study: &Study,
+    parts: &mut Vec<PartRecord>,
+    problems: &mut Vec<Problem>,
+) -> Option<super::stop::StopRecord> {
+    let rec = match super::stop::read_record(layout, study) {
+        Ok(r) => r?,
+        Err(e) => {
+            problems.push(problem(&layout.stop(), format!("{e:#}"), REMOVE.into()));
+            return None;
+        }
+    };
+    for r in parts.iter().filter(|r| r.part > rec.last_part) {
+        problems.push(problem(
+            &layout.cases(r.part),
+            format!(
+                "beyond the stop after part {} ({} cases)",
+                rec.last_part, rec.cases
+            ),
+            "run `tether study run` into the directory once more (it removes it), or remove it"
+                .into(),
+        ));
+    }
+    parts.retain(|r| r.part <= rec.last_part);
+    Some(rec)
+}
+
+/// Count and first few of the parts not on disk (of the first `expected`).
+fn gaps(expected: u64, parts: &[PartRecord]) -> (u64, Vec<u64>) {
+    let missing = expected - parts.len() as u64;
     let mut first = Vec::new();
     let mut expect = 0;
-    for r in parts.iter().map(|r| r.part).chain([study.parts()]) {
+    for r in parts.iter().map(|r| r.part).chain([expected]) {
         while expect < r && first.len() < 10 {
             first.push(expect);
             expect += 1;

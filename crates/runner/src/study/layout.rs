@@ -11,6 +11,7 @@
 //! - `leases/part-NNNNNN.lease` — the claim of the worker computing the part (heartbeat: mtime);
 //! - `journal/part-NNNNNN.jnl` — finished rows of a part in progress (append-only, checksummed);
 //! - `runs/*.json` — one record per invocation that ended (cleanly or with an error);
+//! - `stop.json` — where a study with a `[study] stop` rule stopped, and why (see `stop`);
 //! - `.tmp/` — in-flight files, named `<host>-<machine>.<pid>.<nonce>.*` by the process that
 //!   writes them.
 
@@ -51,6 +52,10 @@ impl Layout {
     /// `manifest.json`.
     pub fn manifest(&self) -> PathBuf {
         self.root.join("manifest.json")
+    }
+    /// `stop.json`.
+    pub fn stop(&self) -> PathBuf {
+        self.root.join("stop.json")
     }
     /// A subdirectory.
     pub fn sub(&self, name: &str) -> PathBuf {

@@ -8,7 +8,9 @@
 //! Any worker may rewrite the manifest; a writer that saw an incomplete dataset checks again
 //! after publishing and rewrites if the dataset became complete meanwhile, so the last manifest
 //! standing is never older than the last part. If it cannot be written (disk full) the old one
-//! is removed rather than left stale; `tether study status` is always the authority.
+//! is removed rather than left stale; `tether study status` is always the authority. A study
+//! that stopped early (see `stop`) is `complete` with its parts 0 … p and carries the stop
+//! record: m cases of the planned `cases_total`, and the targets' half-widths.
 
 use super::exec::Shard;
 use super::integrity::{scan, Check};
@@ -89,6 +91,10 @@ pub struct Manifest {
     pub problems: u64,
     /// `complete`, `running` or `interrupted`.
     pub status: String,
+    /// Where a study with a stop rule stopped (m = `stopped.cases` of `cases_total` planned)
+    /// and why; absent while it has not (complete without it: the planned count was run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stopped: Option<super::stop::StopRecord>,
     /// When this snapshot was taken (UTC).
     pub written_utc: String,
     /// Every run that ended, oldest first.
@@ -159,6 +165,7 @@ pub fn snapshot(layout: &Layout) -> Result<Manifest> {
         parts_in_progress: live,
         problems: s.problems.len() as u64,
         status: status.into(),
+        stopped: s.stopped.clone(),
         written_utc: utc(SystemTime::now()),
         runs: runs(layout)?,
     })

@@ -3,8 +3,10 @@
 //! fully verified first (records, sizes, checksums; incomplete inputs are fine), all must hold
 //! the same spec, a part present in several must be byte-identical in all, and OUT (created
 //! like a run's directory, or an existing dataset of the same study, itself verified) receives
-//! each part it lacks with the same publishing order and checks as a run. Exit 0 when the merge
-//! is done (it says whether OUT is complete), 2 on any inconsistency (naming the files).
+//! each part it lacks with the same publishing order and checks as a run. A study with a stop
+//! rule is then decided at OUT's part boundaries like a run (the same stop, whatever the split),
+//! and parts beyond its stop are removed. Exit 0 when the merge is done (it says whether OUT is
+//! complete), 2 on any inconsistency (naming the files).
 
 use super::integrity::{open_verified, PartRecord, Scan};
 use super::layout::{publish, sha256, Layout};
@@ -59,6 +61,7 @@ pub fn run(out: &Path, dirs: &[std::path::PathBuf]) -> Result<()> {
         copy_part(src, &layout, rec)?;
         copied += 1;
     }
+    super::stop::settle(&layout, study)?;
     let m = super::manifest::refresh(&layout)?;
     crate::outln!(
         "merged {} dataset(s) into {}: {copied} part(s) copied; {} of {} parts ({} of {} cases), {}",
@@ -74,6 +77,9 @@ pub fn run(out: &Path, dirs: &[std::path::PathBuf]) -> Result<()> {
             format!("incomplete: see `tether study status {}`", out.display())
         }
     );
+    if let Some(t) = super::stop::describe(study, m.stopped.as_ref(), m.status == "complete") {
+        crate::outln!("  {t}");
+    }
     Ok(())
 }
 

@@ -66,6 +66,9 @@ pub struct RawStudy {
     /// Per-case wall-clock limit [s].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub wall_limit_s: Option<f64>,
+    /// Sequential stopping rule (see `stop`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stop: Option<toml::Table>,
 }
 
 /// Stage 1: `[base]`.
@@ -283,6 +286,7 @@ pub struct Study {
     sample_interval_s: f64,
     wall_limit_s: Option<f64>,
     cases_per_part: u64,
+    stop: Option<super::stop::StopRule>,
     inputs: Vec<InputColumn>,
     max_modes: usize,
     canonical: String,
@@ -703,7 +707,11 @@ impl Study {
                 return Err(bad(
                     origin,
                     "study.cases",
-                    "missing: give the number of cases",
+                    if s.stop.is_some() {
+                        "missing: with `stop`, give the most cases to run (a stop rule alone may never end)"
+                    } else {
+                        "missing: give the number of cases"
+                    },
                 ))
             }
             (true, _, None) => {
@@ -807,6 +815,13 @@ impl Study {
                 ),
             ));
         }
+        let stop = match &s.stop {
+            Some(t) => Some(super::stop::parse(t, origin)?),
+            None => None,
+        };
+        if stop.is_some() {
+            super::stop::check_design(cells, design.as_str(), cases_per_part, origin)?;
+        }
         let wall_limit_s = match s.wall_limit_s {
             None => None,
             Some(w) if w.is_finite() && w > 0.0 => Some(w),
@@ -897,6 +912,7 @@ impl Study {
                 replicates: if has_sweep { Some(replicates) } else { None },
                 cases_per_part: Some(cases_per_part),
                 wall_limit_s,
+                stop: stop.as_ref().map(super::stop::to_table),
             },
             base: RawBase {
                 preset: raw.base.preset.clone(),
@@ -930,7 +946,7 @@ impl Study {
             .map(|b| format!("{b:02x}"))
             .collect();
         let sampler = Sampler::new(design, s.seed, replicates, &samples);
-        Ok(Study {
+        let study = Study {
             name,
             description: s.description.clone().unwrap_or_default(),
             seed: s.seed,
@@ -945,12 +961,22 @@ impl Study {
             sample_interval_s,
             wall_limit_s,
             cases_per_part,
+            stop,
             inputs,
             max_modes: max_modes.clamp(1, 64) as usize,
             canonical,
             hash,
             warnings,
-        })
+        };
+        if let Some(rule) = &study.stop {
+            let columns = super::dataset::cases_schema(&study)
+                .fields()
+                .iter()
+                .map(|f| f.name().clone())
+                .collect::<Vec<_>>();
+            super::stop::check_columns(rule, &columns, origin)?;
+        }
+        Ok(study)
     }
 
     /// Study name.
@@ -984,6 +1010,10 @@ impl Study {
     /// Cases per part file.
     pub fn cases_per_part(&self) -> u64 {
         self.cases_per_part
+    }
+    /// The sequential stopping rule, if any.
+    pub fn stop(&self) -> Option<&super::stop::StopRule> {
+        self.stop.as_ref()
     }
     /// Number of part files.
     pub fn parts(&self) -> u64 {

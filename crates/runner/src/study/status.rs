@@ -3,7 +3,8 @@
 //! their journals hold), stale leases, and files that do not belong. Exit 0 when complete, 3
 //! when consistent but incomplete, 2 when inconsistent (a file to remove or recompute). The
 //! `content_sha256` is a checksum of all part files: two datasets with equal ones hold
-//! byte-identical parts.
+//! byte-identical parts. A study with a stop rule that stopped is complete with the parts up to
+//! its stop; status says at how many of the planned cases it stopped, and why.
 
 use super::integrity::{scan, Check, Scan};
 use super::journal;
@@ -62,7 +63,14 @@ pub fn to_json(s: &Scan) -> serde_json::Value {
         "journaled_rows": s.journals.iter().map(|(p, _)| journal_rows(s, *p)).sum::<u64>(),
         "problems": s.problems,
         "content_sha256": s.content_sha256(),
+        "stopped": s.stopped,
+        "stop": stop_text(s),
     })
+}
+
+/// What the stop rule did, in words (None without a rule).
+fn stop_text(s: &Scan) -> Option<String> {
+    super::stop::describe(&s.study, s.stopped.as_ref(), s.missing == 0)
 }
 
 fn state(s: &Scan) -> &'static str {
@@ -118,6 +126,9 @@ fn print_text(s: &Scan) -> Result<()> {
         st.parts(),
         s.rows()
     );
+    if let Some(t) = stop_text(s) {
+        crate::outln!("  stop rule: {t}");
+    }
     if s.missing > 0 {
         crate::outln!(
             "  missing:  {} parts: {}",

@@ -694,13 +694,21 @@ pub fn run(a: &SummarizeArgs) -> Result<()> {
         bca: a.bca,
     };
     let groups = summarize(&t, &opts)?;
+    let stopped = t.study.as_ref().and_then(|s| {
+        let rec = super::stop::read_record(&super::layout::Layout::new(&a.dir), s);
+        let rec = rec.ok().flatten();
+        let complete = t.provenance.cases_total == Some(t.provenance.cases_on_disk);
+        super::stop::describe(s, rec.as_ref(), complete).map(|text| (rec, text))
+    });
     let format = if a.json { Format::Json } else { a.format };
     match format {
         Format::Json => {
-            crate::outln!(
-                "{}",
-                serde_json::to_string_pretty(&json_document(&t.provenance, &by, &groups))?
-            )
+            let mut doc = json_document(&t.provenance, &by, &groups);
+            if let Some((rec, text)) = &stopped {
+                doc["stopped"] = serde_json::json!(rec);
+                doc["stop"] = serde_json::json!(text);
+            }
+            crate::outln!("{}", serde_json::to_string_pretty(&doc)?)
         }
         Format::Csv => crate::out!("{}", to_csv(&groups)),
         Format::Markdown => crate::out!("{}", to_markdown(&groups)),
@@ -719,6 +727,9 @@ pub fn run(a: &SummarizeArgs) -> Result<()> {
                 p.spec_sha256,
                 p.engine.join(" | ")
             );
+            if let Some((_, text)) = &stopped {
+                crate::outln!("{text}");
+            }
             crate::out!("{}", to_table(&groups));
         }
     }

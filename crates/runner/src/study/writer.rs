@@ -4,6 +4,11 @@
 //! file (the commit point), then drops the journal and the lease. On a stop it journals every
 //! finished row and gives its leases up, so the next worker continues at once.
 //!
+//! For a study with a stop rule the writer also owns the run's [`Boundaries`]: after each part
+//! it publishes and on every tick it decides at the boundaries now complete on disk (or reads
+//! another worker's decision); once stopped it lowers the claimer's last part, drops its open
+//! parts beyond it (journal, lease), publishes none of them, and removes finished ones.
+//!
 //! Every row is kept as a one-row Arrow batch from the moment it arrives (whether computed now or
 //! recovered from a journal), and a part is the concatenation of its rows in case-id order: the
 //! same bytes whichever way each row came.
@@ -17,10 +22,11 @@ use super::layout::{publish, Layout};
 use super::lease;
 use super::progress::Progress;
 use super::spec::Study;
+use super::stop::{discard_beyond, Boundaries};
 use anyhow::{Context, Result};
 use arrow_array::RecordBatch;
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{mpsc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -52,6 +58,10 @@ pub struct Writer<'a> {
     progress: &'a Mutex<Progress>,
     open: BTreeMap<u64, OpenPart>,
     last_beat: Instant,
+    /// The part boundaries (studies with a stop rule).
+    pub boundaries: Option<Boundaries<'a>>,
+    /// The last part of the study: lowered here on a stop, read by the claimer.
+    last_part: &'a AtomicU64,
     /// Parts published by this run.
     pub parts_written: u64,
     /// Cases computed by this run.
@@ -59,14 +69,22 @@ pub struct Writer<'a> {
 }
 
 impl<'a> Writer<'a> {
-    /// A writer into `layout`.
-    pub fn new(layout: &'a Layout, study: &'a Study, progress: &'a Mutex<Progress>) -> Self {
+    /// A writer into `layout`, deciding at `boundaries` and lowering `last_part` on a stop.
+    pub fn new(
+        layout: &'a Layout,
+        study: &'a Study,
+        progress: &'a Mutex<Progress>,
+        boundaries: Option<Boundaries<'a>>,
+        last_part: &'a AtomicU64,
+    ) -> Self {
         Writer {
             layout,
             study,
             progress,
             open: BTreeMap::new(),
             last_beat: Instant::now(),
+            boundaries,
+            last_part,
             parts_written: 0,
             cases_run: 0,
         }
@@ -97,6 +115,7 @@ impl<'a> Writer<'a> {
                 last_tick = Instant::now();
                 self.flush(false)?;
                 self.beat();
+                self.check_stop()?;
             }
         }
     }
@@ -114,6 +133,10 @@ impl<'a> Writer<'a> {
             opened: Instant::now(),
         };
         self.open.insert(c.part, part);
+        if c.part > self.last_part.load(Ordering::SeqCst) {
+            self.drop_part(c.part); // claimed in the instant of a stop
+            return Ok(());
+        }
         self.close_if_full(c.part)
     }
 
@@ -149,11 +172,48 @@ impl<'a> Writer<'a> {
         if !full {
             return Ok(());
         }
+        if part > self.last_part.load(Ordering::SeqCst) {
+            self.drop_part(part);
+            return Ok(());
+        }
         if let Some(open) = self.open.remove(&part) {
             self.publish_part(part, open)?;
             self.parts_written += 1;
         }
+        self.check_stop()
+    }
+
+    /// Decides at the boundaries now complete on disk; on the first sight of a stop, drops the
+    /// open parts beyond it and removes finished ones.
+    fn check_stop(&mut self) -> Result<()> {
+        let Some(b) = self.boundaries.as_mut() else {
+            return Ok(());
+        };
+        let known = b.last_part();
+        let Some(last) = b.advance()?.map(|r| r.last_part) else {
+            return Ok(());
+        };
+        if known.is_some() {
+            return Ok(());
+        }
+        self.last_part.store(last, Ordering::SeqCst);
+        let beyond: Vec<u64> = self.open.range(last + 1..).map(|(p, _)| *p).collect();
+        for part in beyond {
+            self.drop_part(part);
+        }
+        discard_beyond(self.layout, last);
         Ok(())
+    }
+
+    /// Gives an open part up for good (the study stopped before it): its rows, journal and lease.
+    fn drop_part(&mut self, part: u64) {
+        if let Some(open) = self.open.remove(&part) {
+            drop(open.journal);
+        }
+        if lease::held(self.layout, part) {
+            let _ = std::fs::remove_file(self.layout.journal(part));
+        }
+        lease::release(self.layout, part);
     }
 
     fn publish_part(&self, part: u64, open: OpenPart) -> Result<()> {
