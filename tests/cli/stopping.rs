@@ -9,7 +9,7 @@
 //! refused before anything is written.
 
 use super::cluster::{assert_clean, files, run, run_ok, s, spawn, status, wait_for, write_spec};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use tether_runner::study::dataset::{read_cases, Cell};
 
 /// 10 km retrievals, tens of ms each, 4 per part; about 40 % of the cases use more than 17 kN·s.
@@ -78,8 +78,18 @@ fn stopped_cases(dir: &Path) -> u64 {
     m["stopped"]["cases"].as_u64().unwrap_or(0)
 }
 
-/// The full run, the stopping case it implies and the one-thread stopped run.
-fn reference(t: &Path) -> (std::path::PathBuf, usize) {
+/// A test's directory with the stopped one-thread run of `MIX` and the stopping case.
+struct Reference {
+    t: tempfile::TempDir,
+    spec: PathBuf,
+    one: PathBuf,
+    m: usize,
+}
+
+/// Runs `MIX` without its rule and with it on one thread; checks the stop against the rows.
+fn reference() -> Reference {
+    let dir = tempfile::tempdir().unwrap();
+    let t = dir.path();
     let full_spec = write_spec(t, "full.toml", &MIX.replace(STOP_LINE, ""));
     let full = t.join("full");
     run_quiet(&full_spec, &full, &["--threads", "2"]);
@@ -97,14 +107,17 @@ fn reference(t: &Path) -> (std::path::PathBuf, usize) {
         all[..m].to_vec(),
         "the first m rows of the full run"
     );
-    (one, m)
+    Reference {
+        t: dir,
+        spec,
+        one,
+        m,
+    }
 }
 
 #[test]
 fn stops_at_the_boundary_the_full_rows_imply_on_any_thread_count_and_shard_split() {
-    let t = tempfile::tempdir().unwrap();
-    let (one, m) = reference(t.path());
-    let spec = t.path().join("mix.toml");
+    let Reference { t, spec, one, m } = reference();
     let two = t.path().join("two");
     let text = run_ok(&["study", "run", s(&spec), "--out", s(&two), "--threads", "2"]);
     assert!(
@@ -142,9 +155,7 @@ fn stops_at_the_boundary_the_full_rows_imply_on_any_thread_count_and_shard_split
 
 #[test]
 fn three_workers_together_and_a_sigkill_then_resume_stop_at_the_same_case() {
-    let t = tempfile::tempdir().unwrap();
-    let (one, m) = reference(t.path());
-    let spec = t.path().join("mix.toml");
+    let Reference { t, spec, one, m } = reference();
     let shared = t.path().join("shared");
     let children: Vec<_> = (0..3).map(|_| spawn(&spec, &shared, "1")).collect();
     for c in children {

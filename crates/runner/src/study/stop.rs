@@ -87,7 +87,7 @@ pub fn parse(table: &toml::Table, origin: &str) -> Result<StopRule> {
     if targets.is_empty() {
         return Err(bad(
             origin,
-            format!("no target (e.g. \"P(not completed)\" = {{ half_width = 0.005 }})"),
+            "no target (e.g. \"P(not completed)\" = { half_width = 0.005 })".into(),
         ));
     }
     Ok(StopRule {
