@@ -151,6 +151,21 @@ fn stops_at_the_boundary_the_full_rows_imply_on_any_thread_count_and_shard_split
     assert!(text.contains(&format!("stopped at {m} of")), "{text}");
     assert_eq!(files(&one), files(&merged));
     assert_eq!(status(&merged).0, Some(0));
+    // A part beyond the stop (as a worker killed between recording the stop and removing it
+    // leaves): the dataset is inconsistent until the next run removes it. A shard alone in its
+    // directory never sees parts 0 … p all on disk, so it ran its parts beyond the stop.
+    let beyond = m / PER_PART;
+    let shard = if beyond % 2 == 0 { &a } else { &b };
+    for (sub, ext) in [("parts", "json"), ("cases", "parquet")] {
+        let name = format!("{sub}/part-{beyond:06}.{ext}");
+        std::fs::copy(shard.join(&name), two.join(&name)).unwrap();
+    }
+    let (code, v) = status(&two);
+    assert_eq!(code, Some(2), "{v}");
+    assert!(v["problems"].to_string().contains("beyond the stop"), "{v}");
+    run_quiet(&spec, &two, &[]);
+    assert_eq!(files(&one), files(&two));
+    assert_eq!(status(&two).0, Some(0));
 }
 
 #[test]
