@@ -155,7 +155,7 @@ fn stops_at_the_boundary_the_full_rows_imply_on_any_thread_count_and_shard_split
     // leaves): the dataset is inconsistent until the next run removes it. A shard alone in its
     // directory never sees parts 0 … p all on disk, so it ran its parts beyond the stop.
     let beyond = m / PER_PART;
-    let shard = if beyond % 2 == 0 { &a } else { &b };
+    let shard = if beyond.is_multiple_of(2) { &a } else { &b };
     for (sub, ext) in [("parts", "json"), ("cases", "parquet")] {
         let name = format!("{sub}/part-{beyond:06}.{ext}");
         std::fs::copy(shard.join(&name), two.join(&name)).unwrap();
