@@ -1,8 +1,8 @@
 //! The unit-suffix convention of ARCHITECTURE.md ("Units and names"), checked on every name a
-//! user sees: each parameter key's suffix is derived from its documented unit, and no key,
+//! user sees: each parameter key's suffix is derived from its unit in the parameter table, and no key,
 //! output column or trajectory column ends in a contraction that reads as an SI prefix.
 
-use tether_core::params::PARAM_DOCS;
+use tether_core::params::PARAMS;
 use tether_core::{simulate, Params, RunOptions};
 use tether_runner::study::dataset::OUTPUT_COLUMNS;
 
@@ -48,7 +48,7 @@ fn suffix_rule_reads_units_as_written() {
 
 #[test]
 fn every_parameter_key_ends_in_the_suffix_of_its_unit() {
-    for d in PARAM_DOCS {
+    for d in PARAMS {
         match suffix_of(d.unit) {
             Some(sfx) => assert!(
                 d.key.ends_with(&format!("_{sfx}")),

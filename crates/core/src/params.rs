@@ -1,12 +1,15 @@
 //! The parameter tree of one retrieval: every physical constant, gain, threshold, initial
-//! condition and solver setting, with its unit, meaning, valid range, default and source, plus the
-//! named presets of the paper's cases.
+//! condition and solver setting, plus the named presets of the paper's cases.
 //!
 //! The tree is plain data (serde derives, no file format): the runner reads and writes it as TOML.
-//! [`Params::validate`] checks every range and names the offending key; [`PARAM_DOCS`] is the
-//! per-key documentation table (a test keeps it in step with the struct).
+//! Each key's unit, range, meaning, source and accessor are in the one table [`PARAMS`]
+//! (`params/table.rs`); [`Params::validate`] checks that table's ranges and its cross-key
+//! [`RELATIONS`] and names the offending key.
+
+mod table;
 
 use serde::{Deserialize, Serialize};
+pub use table::{param, Interval, Kind, Param, Relation, Value, PARAMS, RELATIONS};
 
 /// Error in a parameter value: the dotted key and what was expected.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -462,246 +465,14 @@ impl Params {
         p
     }
 
-    /// Checks every range; the error names the dotted key. Long because it is a table, one
-    /// (key, value, range) row per parameter, then the ranges that depend on other parameters.
+    /// Checks every key against its range in [`PARAMS`], then the cross-key [`RELATIONS`];
+    /// the error names the first offending dotted key.
     pub fn validate(&self) -> Result<(), ParamError> {
-        use std::f64::consts::{FRAC_PI_2, PI};
-        let p = self;
-        let mut checks: Vec<(&str, f64, RangeKind)> = vec![
-            (
-                "orbit.altitude_m",
-                p.orbit.altitude_m,
-                RangeKind::Closed(150e3, 2000e3),
-            ),
-            (
-                "orbit.earth_radius_m",
-                p.orbit.earth_radius_m,
-                RangeKind::Closed(6.0e6, 7.0e6),
-            ),
-            (
-                "orbit.mu_m3_per_s2",
-                p.orbit.mu_m3_per_s2,
-                RangeKind::Closed(3.0e14, 5.0e14),
-            ),
-            (
-                "orbit.earth_rate_rad_per_s",
-                p.orbit.earth_rate_rad_per_s,
-                RangeKind::Closed(0.0, 1e-3),
-            ),
-            (
-                "orbit.phase_rad",
-                p.orbit.phase_rad,
-                RangeKind::Closed(-2.0 * PI, 2.0 * PI),
-            ),
-            (
-                "satellite.mass_kg",
-                p.satellite.mass_kg,
-                RangeKind::OpenClosed(0.0, 1e5),
-            ),
-            (
-                "satellite.drag_coefficient",
-                p.satellite.drag_coefficient,
-                RangeKind::Closed(0.0, 5.0),
-            ),
-            (
-                "satellite.drag_area_m2",
-                p.satellite.drag_area_m2,
-                RangeKind::Closed(0.0, 100.0),
-            ),
-            (
-                "tether.length_m",
-                p.tether.length_m,
-                RangeKind::OpenClosed(0.0, 1e6),
-            ),
-            (
-                "tether.linear_density_kg_per_m",
-                p.tether.linear_density_kg_per_m,
-                RangeKind::OpenClosed(0.0, 1.0),
-            ),
-            (
-                "tether.diameter_m",
-                p.tether.diameter_m,
-                RangeKind::OpenClosed(0.0, 0.1),
-            ),
-            (
-                "tether.elastic_modulus_pa",
-                p.tether.elastic_modulus_pa,
-                RangeKind::OpenClosed(0.0, 1e12),
-            ),
-            (
-                "tether.damping_pa_s",
-                p.tether.damping_pa_s,
-                RangeKind::Closed(0.0, 1e13),
-            ),
-            (
-                "tether.drag_coefficient",
-                p.tether.drag_coefficient,
-                RangeKind::Closed(0.0, 5.0),
-            ),
-            (
-                "drum.radius_m",
-                p.drum.radius_m,
-                RangeKind::OpenClosed(0.0, 10.0),
-            ),
-            (
-                "drum.inertia_kg_m2",
-                p.drum.inertia_kg_m2,
-                RangeKind::Closed(0.0, 1e4),
-            ),
-            (
-                "control.retrieval_rate_per_s",
-                p.control.retrieval_rate_per_s,
-                RangeKind::Closed(0.0, 1e-2),
-            ),
-            (
-                "control.gain_alpha_rate",
-                p.control.gain_alpha_rate,
-                RangeKind::Closed(-100.0, 100.0),
-            ),
-            (
-                "control.gain_beta_rate",
-                p.control.gain_beta_rate,
-                RangeKind::Closed(-100.0, 100.0),
-            ),
-            (
-                "control.gain_alpha",
-                p.control.gain_alpha,
-                RangeKind::Closed(-100.0, 100.0),
-            ),
-            (
-                "control.gain_beta",
-                p.control.gain_beta,
-                RangeKind::Closed(-100.0, 100.0),
-            ),
-            (
-                "control.final_reel_rate_m_per_s",
-                p.control.final_reel_rate_m_per_s,
-                RangeKind::Closed(0.0, 10.0),
-            ),
-            (
-                "control.final_rate_gain_per_s",
-                p.control.final_rate_gain_per_s,
-                RangeKind::Closed(0.0, 1.0),
-            ),
-            (
-                "thrusters.zeta",
-                p.thrusters.zeta,
-                RangeKind::Closed(0.0, 100.0),
-            ),
-            (
-                "thrusters.inplane_threshold_rad",
-                p.thrusters.inplane_threshold_rad,
-                RangeKind::Closed(-FRAC_PI_2, 0.0),
-            ),
-            (
-                "thrusters.outofplane_threshold_rad",
-                p.thrusters.outofplane_threshold_rad,
-                RangeKind::Closed(0.0, FRAC_PI_2),
-            ),
-            (
-                "thrusters.side_limit_n",
-                p.thrusters.side_limit_n,
-                RangeKind::Closed(0.0, 1e3),
-            ),
-            (
-                "thrusters.axial_thrust_n",
-                p.thrusters.axial_thrust_n,
-                RangeKind::Closed(0.0, 1e3),
-            ),
-            (
-                "thrusters.axial_tension_threshold_n",
-                p.thrusters.axial_tension_threshold_n,
-                RangeKind::Closed(0.0, 1e4),
-            ),
-            (
-                "initial.length_rate_m_per_s",
-                p.initial.length_rate_m_per_s,
-                RangeKind::Closed(-100.0, 100.0),
-            ),
-            (
-                "initial.alpha_rad",
-                p.initial.alpha_rad,
-                RangeKind::Open(-FRAC_PI_2, FRAC_PI_2),
-            ),
-            (
-                "initial.beta_rad",
-                p.initial.beta_rad,
-                RangeKind::Open(-FRAC_PI_2, FRAC_PI_2),
-            ),
-            (
-                "initial.alpha_rate_rad_per_s",
-                p.initial.alpha_rate_rad_per_s,
-                RangeKind::Closed(-0.1, 0.1),
-            ),
-            (
-                "initial.beta_rate_rad_per_s",
-                p.initial.beta_rate_rad_per_s,
-                RangeKind::Closed(-0.1, 0.1),
-            ),
-            (
-                "environment.density_scale",
-                p.environment.density_scale,
-                RangeKind::Closed(0.0, 100.0),
-            ),
-            (
-                "events.wrapup_limit_rad",
-                p.events.wrapup_limit_rad,
-                RangeKind::OpenClosed(0.0, FRAC_PI_2),
-            ),
-            (
-                "events.time_limit_s",
-                p.events.time_limit_s,
-                RangeKind::OpenClosed(0.0, 1e7),
-            ),
-            ("solver.rtol", p.solver.rtol, RangeKind::Closed(1e-14, 1e-2)),
-            ("solver.atol", p.solver.atol, RangeKind::Closed(1e-16, 1.0)),
-            (
-                "solver.max_step_s",
-                p.solver.max_step_s,
-                RangeKind::OpenClosed(0.0, 1e5),
-            ),
-            (
-                "solver.event_tol_s",
-                p.solver.event_tol_s,
-                RangeKind::Closed(1e-12, 10.0),
-            ),
-        ];
-        checks.push((
-            "tether.breaking_load_n",
-            p.tether.breaking_load_n,
-            RangeKind::OpenClosed(0.0, 1e9),
-        ));
-        checks.push((
-            "events.min_satellite_altitude_m",
-            p.events.min_satellite_altitude_m,
-            RangeKind::ClosedOpen(0.0, p.orbit.altitude_m),
-        ));
-        checks.push((
-            "initial.length_m",
-            p.initial.length_m,
-            RangeKind::OpenClosed(p.events.completion_length_m.max(0.0), p.tether.length_m),
-        ));
-        checks.push((
-            "events.completion_length_m",
-            p.events.completion_length_m,
-            RangeKind::Open(0.0, p.initial.length_m),
-        ));
-        for (key, value, range) in checks {
-            range.check(key, value)?;
+        for row in PARAMS {
+            row.check(self)?;
         }
-        if !(1..=MAX_MODES).contains(&p.tether.modes) {
-            return Err(ParamError {
-                key: "tether.modes".into(),
-                value: p.tether.modes.to_string(),
-                expected: format!("an integer from 1 to {MAX_MODES}"),
-            });
-        }
-        if !(1..=MAX_STEPS_LIMIT).contains(&p.solver.max_steps) {
-            return Err(ParamError {
-                key: "solver.max_steps".into(),
-                value: p.solver.max_steps.to_string(),
-                expected: format!("an integer from 1 to {MAX_STEPS_LIMIT}"),
-            });
+        for rule in RELATIONS {
+            rule.check(self)?;
         }
         Ok(())
     }
@@ -713,123 +484,6 @@ pub const MAX_MODES: usize = 8;
 /// Largest accepted `solver.max_steps`: 1e9 steps of the cheapest method are hours of
 /// computing, so a larger budget is a typing error rather than a request.
 pub const MAX_STEPS_LIMIT: u64 = 1_000_000_000;
-
-enum RangeKind {
-    Closed(f64, f64),
-    Open(f64, f64),
-    OpenClosed(f64, f64),
-    ClosedOpen(f64, f64),
-}
-
-impl RangeKind {
-    fn check(&self, key: &str, v: f64) -> Result<(), ParamError> {
-        let (ok, expected) = match *self {
-            RangeKind::Closed(a, b) => (v >= a && v <= b, format!("a finite number in [{a}, {b}]")),
-            RangeKind::Open(a, b) => (v > a && v < b, format!("a finite number in ({a}, {b})")),
-            RangeKind::OpenClosed(a, b) => {
-                (v > a && v <= b, format!("a finite number in ({a}, {b}]"))
-            }
-            RangeKind::ClosedOpen(a, b) => {
-                (v >= a && v < b, format!("a finite number in [{a}, {b})"))
-            }
-        };
-        if ok && v.is_finite() {
-            Ok(())
-        } else {
-            Err(ParamError {
-                key: key.into(),
-                value: v.to_string(),
-                expected,
-            })
-        }
-    }
-}
-
-/// Documentation of one parameter key.
-#[derive(Debug, Clone, Copy)]
-pub struct ParamDoc {
-    /// Dotted key.
-    pub key: &'static str,
-    /// Unit (SI), or "-" for dimensionless, "" for flags and choices.
-    pub unit: &'static str,
-    /// Meaning and valid range.
-    pub meaning: &'static str,
-    /// Where the default comes from.
-    pub source: &'static str,
-}
-
-macro_rules! docs {
-    ($( $key:literal, $unit:literal, $meaning:literal, $source:literal; )*) => {
-        &[ $( ParamDoc { key: $key, unit: $unit, meaning: $meaning, source: $source }, )* ]
-    };
-}
-
-/// Per-key documentation: unit, meaning with range, and the source of the default value.
-pub const PARAM_DOCS: &[ParamDoc] = docs! {
-    "orbit.altitude_m", "m", "altitude of the drum centre D* (circular polar orbit), 150e3..2000e3", "chosen in 220e3..300e3 (TSS-1 flew at 296 km; a 100 km downward deployment to ~130 km puts the Shuttle near 230 km): 233 km gives the paper's stationkeeping angles -0.05 and 0.004 rad at 100 km (docs/model.md sec. 6)";
-    "orbit.earth_radius_m", "m", "Earth equatorial radius", "WGS-84";
-    "orbit.mu_m3_per_s2", "m^3/s^2", "Earth gravitational parameter mu; omega = sqrt(mu/R^3)", "WGS-84";
-    "orbit.earth_rate_rad_per_s", "rad/s", "Earth rotation rate Omega, 0..1e-3 (0: non-rotating atmosphere)", "sidereal rate, IERS";
-    "orbit.phase_rad", "rad", "orbit phase omega*t at t = 0 (0: over the pole)", "paper: angle polar axis to E*D* is omega*t";
-    "satellite.mass_kg", "kg", "satellite mass m, (0, 1e5]", "paper Sec. II: 450-kg satellite";
-    "satellite.drag_coefficient", "-", "satellite drag coefficient C_D, 0..5", "free-molecular sphere with diffuse reflection, 2.0..2.6 (Cook 1965); 2.2";
-    "satellite.drag_area_m2", "m^2", "satellite drag area A_S, 0..100", "TSS satellite: 1.6 m sphere (pi*0.8^2); range 1.5..1.7 m";
-    "tether.length_m", "m", "total tether length L (wound + deployed), (0, 1e6]", "paper: 100 km retrieval";
-    "tether.linear_density_kg_per_m", "kg/m", "tether linear density rho, (0, 1]", "2 mm solid Kevlar (1440 kg/m^3): 4.5 kg/km; range 3 (braided) .. 8.2 (TSS-1 conducting tether) kg/km";
-    "tether.diameter_m", "m", "tether diameter d (A_T = pi d^2/4), (0, 0.1]", "2 mm Kevlar tether; range 1.5..2.54 mm (TSS-1: 2.54 mm)";
-    "tether.elastic_modulus_pa", "Pa", "Young's modulus E, (0, 1e12]", "EA = 1.5e5 N on 2 mm: braided Kevlar 29/49 (fibre 83/135 GPa) at 24..72 GPa effective";
-    "tether.damping_pa_s", "Pa*s", "Kelvin-Voigt coefficient F (stress = E*strain + F*strain rate), 0..1e13", "F/E = 1 s: about 2.5% damping of mode 1 (range 0.2..5 s, 0.5..12%)";
-    "tether.drag_coefficient", "-", "tether normal drag coefficient c_d, 0..5", "free-molecular cylinder with diffuse reflection, 2.0..2.6 (Cook 1965); 2.2";
-    "tether.modes", "-", "number of longitudinal modes nu, 1..8", "convergence study in docs/model.md";
-    "tether.breaking_load_n", "N", "breaking load: a tension above it at either end ends the run (outcome tether_broken), (0, 1e9]", "[Choice] Kevlar 29 yarn tensile strength 2920 MPa (DuPont, Kevlar Aramid Fiber Technical Guide) x solid 2 mm section 3.14e-6 m^2 = 9.17 kN (docs/model.md sec. 6)";
-    "drum.radius_m", "m", "drum radius r, (0, 10]", "estimate (TSS-class reel); only J/r^2 enters the model";
-    "drum.inertia_kg_m2", "kg*m^2", "drum axial inertia J, 0..1e4", "estimate: J/r^2 = 50 kg, range 0..200 kg (the wound tether is already in rho*L)";
-    "drum.locked", "", "true: deployed length held (stationkeeping), torque law unused", "false for retrieval";
-    "control.retrieval_rate_per_s", "1/s", "retrieval rate epsilon of l_c = l0 exp(-eps t), 0..1e-2", "paper: 1.27 (Figs. 1-5), 2.00 (Figs. 6-9), read as 1e-4 1/s (docs/model.md sec. 4)";
-    "control.gain_alpha_rate", "-", "gain on omega*alpha_dot in Eq. (28), -100..100", "paper prints 1";
-    "control.gain_beta_rate", "-", "gain on omega*beta_dot in Eq. (28), -100..100", "paper prints 1";
-    "control.gain_alpha", "-", "gain on omega^2*alpha in Eq. (28), -100..100", "paper prints 1";
-    "control.gain_beta", "-", "gain on omega^2*beta in Eq. (28), -100..100", "paper prints 1";
-    "control.final_reel_rate_m_per_s", "m/s", "reel-in speed once the axial thruster is on, 0..10 (0: keep Eq. 29)", "paper: 1 m/s";
-    "control.final_rate_gain_per_s", "1/s", "gain k_v of the terminal reel-speed servo du1/dt = k_v(-v_f - u1), 0..1 (0: track a length ramp with the full law)", "chosen: 100 s time constant with the axial thrust fed forward: 1 m/s within about 5 min while the force step at the switch stays small enough not to ring the tether modes (0.02 dips the tension to 0.8 N, 0.03 to 0.3 N); the paper does not say how it was commanded";
-    "thrusters.inplane", "", "in-plane side thruster available", "paper";
-    "thrusters.outofplane", "", "out-of-plane side thruster available", "paper";
-    "thrusters.axial", "", "tether-aligned thruster available", "paper";
-    "thrusters.zeta", "-", "damping factor zeta of Eqs. (30)-(31), 0..100", "paper: 10.0";
-    "thrusters.inplane_threshold_rad", "rad", "in-plane thruster latches on when alpha first reaches this, -pi/2..0", "paper: -0.35";
-    "thrusters.outofplane_threshold_rad", "rad", "out-of-plane thruster latches on when |beta| first reaches this, 0..pi/2", "paper: 0.35";
-    "thrusters.side_limit_n", "N", "saturation of each physical side force, 0..1e3", "paper: 5 N";
-    "thrusters.axial_thrust_n", "N", "tether-aligned thrust once on, 0..1e3", "paper: 2 N";
-    "thrusters.axial_tension_threshold_n", "N", "axial thruster latches on when the natural tension first falls below this, 0..1e4", "paper: 2 N";
-    "initial.length_m", "m", "initial deployed length l0 (also l_c(0)), (completion length, tether length]", "paper: 100 km";
-    "initial.length_rate_m_per_s", "m/s", "initial reel rate u1 (negative reels in), -100..100", "end of stationkeeping: 0";
-    "initial.alpha_rad", "rad", "initial in-plane angle, (-pi/2, pi/2)", "paper: -0.1";
-    "initial.beta_rad", "rad", "initial out-of-plane angle, (-pi/2, pi/2)", "paper: 0.1";
-    "initial.alpha_rate_rad_per_s", "rad/s", "initial in-plane rate, -0.1..0.1", "0";
-    "initial.beta_rate_rad_per_s", "rad/s", "initial out-of-plane rate, -0.1..0.1", "0";
-    "initial.modes", "", "initial modal coordinates: static (equilibrium) or zero", "static";
-    "environment.gravity", "", "gradient (Eq. 11) or inverse_square (exact central gravity)", "paper: gradient";
-    "environment.density_scale", "-", "scale on the Vallado Table 8-4 density, 0..100 (0: drag off)", "1: the mean table; plausible 0.5..2 (solar cycle); the paper's SAO model is unavailable";
-    "events.completion_length_m", "m", "retrieval complete at this deployed length, (0, initial length)", "paper: 9 m";
-    "events.wrapup_limit_rad", "rad", "wrap-up when |alpha| or |beta| passes this, (0, pi/2]", "pi/2";
-    "events.time_limit_s", "s", "time limit, (0, 1e7]", "40 h";
-    "events.stop_at_slack", "", "stop the run at slack (tension <= 0)", "paper: dashed curves end at slack";
-    "events.tension_station", "", "exit (drum end) or satellite: where slack and the 2 N switch read the tension", "exit (docs/model.md)";
-    "events.tension_model", "", "momentum (balance of deployed tether + satellite) or modal (strain); also the tension compared with the breaking load", "momentum: converged (docs/model.md)";
-    "events.at_tether_end", "", "brake (the drum stops when the whole tether is out, holds while the law pays out, releases on reel-in) or stop (end the run, outcome tether_end)", "brake: what a deployer's drum does when it is empty (docs/model.md sec. 4)";
-    "events.min_satellite_altitude_m", "m", "the run ends (outcome altitude_floor) when the satellite's altitude falls below this, [0, orbit altitude)", "[Choice] 100 km, the Karman line (FAI): below it drag heating and orbital decay of the satellite make the model meaningless (docs/model.md sec. 4)";
-    "solver.method", "", "dopri5, dop853, ark436 (IMEX) or exprk43 (exponential)", "work-precision study in docs/model.md";
-    "solver.rtol", "-", "relative tolerance, 1e-14..1e-2", "convergence study in docs/model.md";
-    "solver.atol", "-", "absolute tolerance on the scaled state, 1e-16..1", "convergence study in docs/model.md";
-    "solver.max_step_s", "s", "largest step, (0, 1e5]", "600 s";
-    "solver.event_tol_s", "s", "event-time location tolerance, 1e-12..10", "1e-6 s";
-    "solver.max_steps", "-", "step budget per run, 1..1e9", "5e6";
-};
-
-/// Looks up the documentation of a key.
-pub fn param_doc(key: &str) -> Option<&'static ParamDoc> {
-    PARAM_DOCS.iter().find(|d| d.key == key)
-}
 
 #[cfg(test)]
 mod tests {
@@ -878,15 +532,89 @@ mod tests {
             p.solver.max_steps = steps;
             assert_eq!(p.validate().is_ok(), ok, "max_steps = {steps}");
         }
-        assert!(param_doc("solver.max_steps")
-            .unwrap()
-            .meaning
-            .ends_with("1..1e9"));
+        assert_eq!(
+            param("solver.max_steps").map(Param::range_text).as_deref(),
+            Some("1 to 1000000000")
+        );
         let mut p = Params::paper_thrust();
         p.events.min_satellite_altitude_m = 250.0e3;
         assert_eq!(
             p.validate().unwrap_err().key,
             "events.min_satellite_altitude_m"
         );
+    }
+
+    /// The values just outside an interval: an open end itself, else the next `f64` outwards.
+    fn just_outside(r: Interval) -> [f64; 2] {
+        [
+            if r.lo_closed { r.lo.next_down() } else { r.lo },
+            if r.hi_closed { r.hi.next_up() } else { r.hi },
+        ]
+    }
+
+    fn refused_naming(p: &Params, key: &str, what: &str) {
+        match p.validate() {
+            Err(e) => assert_eq!(e.key, key, "{what}: {e}"),
+            Ok(()) => panic!("{what}: accepted"),
+        }
+    }
+
+    #[test]
+    fn a_value_just_outside_each_range_is_refused_naming_its_key() {
+        let base = Params::paper_thrust();
+        for row in PARAMS {
+            let mut bad: Vec<Value> = Vec::new();
+            match row.kind {
+                Kind::Real { range, .. } => {
+                    bad.extend(just_outside(range).map(Value::Real));
+                    bad.push(Value::Real(f64::NAN));
+                }
+                Kind::Int { min, max, .. } => {
+                    bad.extend(min.checked_sub(1).map(Value::Int));
+                    bad.push(Value::Int(max + 1));
+                }
+                Kind::Choice { .. } => {
+                    let mut p = base.clone();
+                    let e = row.set(&mut p, Value::Choice("no_such_name"));
+                    assert_eq!(e.map_err(|e| e.key), Err(row.key.to_string()));
+                    assert_eq!(p, base, "{}: a refused name changed the tree", row.key);
+                }
+                Kind::Flag { .. } => {}
+            }
+            for v in bad {
+                let mut p = base.clone();
+                row.set(&mut p, v).unwrap();
+                assert_eq!(row.get(&p).text(), v.text(), "{} reads back", row.key);
+                refused_naming(&p, row.key, &format!("{} = {}", row.key, v.text()));
+            }
+        }
+    }
+
+    #[test]
+    fn a_value_just_outside_each_relational_range_is_refused_naming_its_key() {
+        let base = Params::paper_thrust();
+        for rule in RELATIONS {
+            let row = param(rule.key).unwrap();
+            for x in just_outside((rule.bounds)(&base)) {
+                let mut p = base.clone();
+                row.set(&mut p, Value::Real(x)).unwrap();
+                refused_naming(&p, rule.key, &format!("{} = {x}", rule.key));
+            }
+        }
+    }
+
+    #[test]
+    fn every_key_reads_back_what_was_set() {
+        let mut p = Params::paper_thrust();
+        for row in PARAMS {
+            let v = match row.kind {
+                Kind::Real { range, .. } => Value::Real(0.5 * (range.lo + range.hi)),
+                Kind::Int { max, .. } => Value::Int(max),
+                Kind::Flag { get, .. } => Value::Flag(!get(&p)),
+                Kind::Choice { names, .. } => Value::Choice(names[names.len() - 1]),
+            };
+            row.set(&mut p, v).unwrap();
+            assert_eq!(row.get(&p), v, "{}", row.key);
+        }
     }
 }

@@ -23,8 +23,9 @@ pub enum Command {
     /// Run one retrieval and print its summary.
     #[command(after_long_help = tether_core::outcomes_help())]
     Simulate(SimulateArgs),
-    /// Print the full resolved parameter file as commented TOML.
-    Config(ParamArgs),
+    /// Print the full resolved parameter file as commented TOML (or the parameter table as
+    /// Markdown).
+    Config(ConfigArgs),
     /// List the named presets.
     Presets,
     /// Regenerate the paper's figures and tables (results/paper/).
@@ -49,6 +50,18 @@ pub struct ParamArgs {
     /// Override one parameter, e.g. `--set tether.modes=4` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+}
+
+/// `tether config` arguments.
+#[derive(Debug, Args)]
+pub struct ConfigArgs {
+    /// Parameters.
+    #[command(flatten)]
+    pub params: ParamArgs,
+    /// Print the parameter table as Markdown (docs/parameters.md: key, unit, valid values,
+    /// value, meaning, source) instead of TOML.
+    #[arg(long)]
+    pub markdown: bool,
 }
 
 /// `tether simulate` arguments.
@@ -77,19 +90,7 @@ pub fn run() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Simulate(a) => simulate(a),
-        Command::Config(a) => {
-            let p = config::resolve(a.preset.as_deref(), a.config.as_deref(), &a.sets)?;
-            let header = format!(
-                "tether {} parameter file (preset: {})",
-                env!("CARGO_PKG_VERSION"),
-                a.preset.as_deref().unwrap_or(if a.config.is_some() {
-                    "from file"
-                } else {
-                    "paper-thrust"
-                })
-            );
-            emit(&config::to_commented_toml(&p, &header))
-        }
+        Command::Config(a) => print_config(&a),
         Command::Presets => {
             let text: String = PRESETS
                 .iter()
@@ -100,6 +101,33 @@ pub fn run() -> Result<()> {
         Command::Study { cmd } => study::run(cmd),
         Command::Paper(a) => paper::run(a),
     }
+}
+
+fn print_config(a: &ConfigArgs) -> Result<()> {
+    let ParamArgs {
+        preset,
+        config: file,
+        sets,
+    } = &a.params;
+    let p = config::resolve(preset.as_deref(), file.as_deref(), sets)?;
+    let source = match (preset, file) {
+        (Some(name), _) => format!("preset {name}"),
+        (None, Some(f)) => format!("file {}", f.display()),
+        (None, None) => "preset paper-thrust".to_string(),
+    };
+    let source = if sets.is_empty() {
+        source
+    } else {
+        format!("{source} with --set")
+    };
+    if a.markdown {
+        return emit(&config::to_markdown(&p, &source));
+    }
+    let header = format!(
+        "tether {} parameter file ({source})",
+        env!("CARGO_PKG_VERSION")
+    );
+    emit(&config::to_commented_toml(&p, &header))
 }
 
 fn simulate(a: SimulateArgs) -> Result<()> {

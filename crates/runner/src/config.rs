@@ -1,9 +1,11 @@
 //! Parameter files and overrides: resolves a preset, an optional TOML parameter file and
 //! `KEY=VALUE` overrides into validated [`Params`], and prints the resolved tree as commented
-//! TOML. Every error names its origin (file or `--set`), the dotted key and what was expected.
+//! TOML or as the Markdown table of docs/parameters.md. Keys, types, ranges and the printed
+//! documentation all come from the parameter table `tether_core::params::PARAMS`. Every error
+//! names its origin (file or `--set`), the dotted key and what was expected.
 
 use std::path::Path;
-use tether_core::params::{param_doc, Params, Preset, PRESETS};
+use tether_core::params::{param, Kind, Param, Params, Preset, Value, PARAMS, PRESETS, RELATIONS};
 
 /// Error in a parameter source. The runner exits with code 2 on it.
 #[derive(Debug, thiserror::Error)]
@@ -108,34 +110,34 @@ pub fn to_table(p: &Params) -> toml::Table {
     }
 }
 
-/// All dotted leaf keys of a table, in order.
-pub fn leaf_keys(t: &toml::Table) -> Vec<String> {
-    let mut out = Vec::new();
-    fn walk(prefix: &str, t: &toml::Table, out: &mut Vec<String>) {
+/// `prefix.k`, or `k` at the top level.
+pub fn dotted(prefix: &str, k: &str) -> String {
+    if prefix.is_empty() {
+        k.to_string()
+    } else {
+        format!("{prefix}.{k}")
+    }
+}
+
+/// Every leaf of a table with its dotted key, in order; an empty table counts as a leaf.
+fn leaves(t: &toml::Table) -> Vec<(String, &toml::Value)> {
+    fn walk<'a>(prefix: &str, t: &'a toml::Table, out: &mut Vec<(String, &'a toml::Value)>) {
         for (k, v) in t {
-            let key = if prefix.is_empty() {
-                k.clone()
-            } else {
-                format!("{prefix}.{k}")
-            };
+            let key = dotted(prefix, k);
             match v {
-                toml::Value::Table(sub) => walk(&key, sub, out),
-                _ => out.push(key),
+                toml::Value::Table(sub) if !sub.is_empty() => walk(&key, sub, out),
+                _ => out.push((key, v)),
             }
         }
     }
+    let mut out = Vec::new();
     walk("", t, &mut out);
     out
 }
 
-fn lookup<'a>(t: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
-    let mut parts = key.split('.');
-    let first = parts.next()?;
-    let mut v = t.get(first)?;
-    for p in parts {
-        v = v.as_table()?.get(p)?;
-    }
-    Some(v)
+/// All dotted leaf keys of a table, in order.
+pub fn leaf_keys(t: &toml::Table) -> Vec<String> {
+    leaves(t).into_iter().map(|(k, _)| k).collect()
 }
 
 fn lookup_mut<'a>(t: &'a mut toml::Table, key: &str) -> Option<&'a mut toml::Value> {
@@ -148,27 +150,41 @@ fn lookup_mut<'a>(t: &'a mut toml::Table, key: &str) -> Option<&'a mut toml::Val
     Some(v)
 }
 
-fn type_name(v: &toml::Value) -> &'static str {
-    match v {
-        toml::Value::Float(_) => "a number",
-        toml::Value::Integer(_) => "an integer",
-        toml::Value::Boolean(_) => "true or false",
-        toml::Value::String(_) => "a string",
-        toml::Value::Array(_) => "an array",
-        toml::Value::Table(_) => "a table",
-        toml::Value::Datetime(_) => "a date",
+/// What a `--set` or file value of this key must look like: type, unit, range and meaning.
+fn expected_for(row: &Param) -> String {
+    let unit = match row.unit {
+        "" | "-" => String::new(),
+        u => format!(" [{u}]"),
+    };
+    let what = match row.kind {
+        Kind::Real { .. } => format!("a number{unit} in {}", row.range_text()),
+        _ => format!("{}{unit}", row.expected()),
+    };
+    format!("{what} ({})", row.meaning)
+}
+
+/// The value, converted to the TOML type of the key, or given back if it does not fit: an
+/// integer is accepted for a real-valued key; a choice must be one of the key's names.
+fn coerce(row: &Param, v: toml::Value) -> Result<toml::Value, toml::Value> {
+    match (row.kind, v) {
+        (Kind::Real { .. }, toml::Value::Integer(i)) => Ok(toml::Value::Float(i as f64)),
+        (Kind::Real { .. }, v @ toml::Value::Float(_)) => Ok(v),
+        (Kind::Int { .. }, v @ toml::Value::Integer(0..)) => Ok(v),
+        (Kind::Flag { .. }, v @ toml::Value::Boolean(_)) => Ok(v),
+        (Kind::Choice { names, .. }, toml::Value::String(s)) if names.contains(&s.as_str()) => {
+            Ok(toml::Value::String(s))
+        }
+        (_, v) => Err(v),
     }
 }
 
-fn expected_for(key: &str, current: &toml::Value) -> String {
-    let doc = param_doc(key);
-    let base = type_name(current);
-    match doc {
-        Some(d) if !d.unit.is_empty() && d.unit != "-" => {
-            format!("{base} in {} ({})", d.unit, d.meaning)
-        }
-        Some(d) => format!("{base} ({})", d.meaning),
-        None => base.to_string(),
+/// The TOML form of a parameter value.
+fn toml_value(v: Value<'_>) -> toml::Value {
+    match v {
+        Value::Real(x) => toml::Value::Float(x),
+        Value::Int(i) => toml::Value::Integer(i64::try_from(i).unwrap_or(i64::MAX)),
+        Value::Flag(b) => toml::Value::Boolean(b),
+        Value::Choice(name) => toml::Value::String(name.to_string()),
     }
 }
 
@@ -187,11 +203,13 @@ fn edit_distance(a: &str, b: &str) -> usize {
     prev[b.len()]
 }
 
-/// "; did you mean `x`?" for known keys close to `key` (edit distance, or the same last part).
-fn suggest(key: &str, known: &[String]) -> String {
+/// "; did you mean `x`?" for parameter keys close to `key` (edit distance, or the same last
+/// part).
+fn suggest(key: &str) -> String {
     let last = key.rsplit('.').next().unwrap_or(key);
-    let mut close: Vec<(usize, &String)> = known
+    let mut close: Vec<(usize, &str)> = PARAMS
         .iter()
+        .map(|row| row.key)
         .map(|k| {
             let same_last = k.rsplit('.').next() == Some(last);
             let d = if same_last || k.starts_with(key) {
@@ -219,65 +237,31 @@ fn suggest(key: &str, known: &[String]) -> String {
     }
 }
 
-/// Every dotted parameter key (computed once: `set_key` runs for every input of every case).
-fn known_keys() -> &'static [String] {
-    static KEYS: std::sync::OnceLock<Vec<String>> = std::sync::OnceLock::new();
-    KEYS.get_or_init(|| leaf_keys(&to_table(&Params::default())))
+fn unknown_key(key: &str, origin: &str) -> ConfigError {
+    ConfigError::UnknownKey {
+        origin: origin.into(),
+        key: key.into(),
+        hint: suggest(key),
+    }
 }
 
-/// Sets one dotted key in a parameter table, checking that the key exists and the type fits.
-/// Integers are accepted for real-valued keys.
+/// Sets one dotted key in a full parameter table, checking that the key exists and the type
+/// fits (the range is checked by [`finish`]). Integers are accepted for real-valued keys.
 pub fn set_key(
     t: &mut toml::Table,
     key: &str,
     value: toml::Value,
     origin: &str,
 ) -> Result<(), ConfigError> {
-    let known = known_keys();
-    if !known.iter().any(|k| k == key) {
-        return Err(ConfigError::UnknownKey {
-            origin: origin.into(),
-            key: key.into(),
-            hint: suggest(key, known),
-        });
-    }
-    let slot = lookup_mut(t, key).ok_or_else(|| ConfigError::UnknownKey {
+    let row = param(key).ok_or_else(|| unknown_key(key, origin))?;
+    let value = coerce(row, value).map_err(|got| ConfigError::WrongType {
         origin: origin.into(),
         key: key.into(),
-        hint: String::new(),
+        expected: expected_for(row),
+        got: got.to_string(),
     })?;
-    let coerced = match (&*slot, value) {
-        (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
-        (toml::Value::Float(_), v @ toml::Value::Float(_)) => v,
-        (toml::Value::Integer(_), v @ toml::Value::Integer(_)) => v,
-        (toml::Value::Boolean(_), v @ toml::Value::Boolean(_)) => v,
-        (toml::Value::String(_), v @ toml::Value::String(_)) => v,
-        (cur, v) => {
-            return Err(ConfigError::WrongType {
-                origin: origin.into(),
-                key: key.into(),
-                expected: expected_for(key, cur),
-                got: v.to_string(),
-            })
-        }
-    };
-    let is_choice = coerced.is_str();
-    let previous = std::mem::replace(slot, coerced);
-    if is_choice {
-        // Choices (enums) are checked by deserializing the tree: the message lists the variants.
-        if let Err(e) = toml::Value::Table(t.clone()).try_into::<Params>() {
-            let got = lookup(t, key).map(|v| v.to_string()).unwrap_or_default();
-            if let Some(slot) = lookup_mut(t, key) {
-                *slot = previous;
-            }
-            return Err(ConfigError::WrongType {
-                origin: origin.into(),
-                key: key.into(),
-                expected: e.message().to_string(),
-                got,
-            });
-        }
-    }
+    let slot = lookup_mut(t, key).ok_or_else(|| unknown_key(key, origin))?;
+    *slot = value;
     Ok(())
 }
 
@@ -293,51 +277,31 @@ pub fn parse_value(text: &str) -> toml::Value {
 }
 
 /// Applies every leaf of `overrides` (a possibly partial parameter tree) onto `base`. A key
-/// may be given once, however spelled (`"a.b" = 1` and `[a] b = 2` name the same key).
+/// may be given once, however spelled (`"a.b" = 1` and `[a] b = 2` name the same key); an
+/// empty table must be a section of the tree.
 pub fn apply_table(
     base: &mut toml::Table,
     overrides: &toml::Table,
     origin: &str,
 ) -> Result<(), ConfigError> {
-    fn walk(
-        prefix: &str,
-        t: &toml::Table,
-        base: &mut toml::Table,
-        origin: &str,
-        seen: &mut std::collections::BTreeSet<String>,
-    ) -> Result<(), ConfigError> {
-        for (k, v) in t {
-            let key = if prefix.is_empty() {
-                k.clone()
-            } else {
-                format!("{prefix}.{k}")
-            };
-            match v {
-                toml::Value::Table(sub) => {
-                    if lookup(base, &key).map(|v| v.is_table()) != Some(true) {
-                        let known = leaf_keys(&to_table(&Params::default()));
-                        return Err(ConfigError::UnknownKey {
-                            origin: origin.into(),
-                            hint: suggest(&key, &known),
-                            key,
-                        });
-                    }
-                    walk(&key, sub, base, origin, seen)?
-                }
-                _ => {
-                    if !seen.insert(key.clone()) {
-                        return Err(ConfigError::DuplicateKey {
-                            origin: origin.into(),
-                            key,
-                        });
-                    }
-                    set_key(base, &key, v.clone(), origin)?
-                }
+    let mut seen = std::collections::BTreeSet::new();
+    for (key, v) in leaves(overrides) {
+        if v.is_table() {
+            let section = format!("{key}.");
+            if PARAMS.iter().any(|row| row.key.starts_with(&section)) {
+                continue;
             }
+            return Err(unknown_key(&key, origin));
         }
-        Ok(())
+        if !seen.insert(key.clone()) {
+            return Err(ConfigError::DuplicateKey {
+                origin: origin.into(),
+                key,
+            });
+        }
+        set_key(base, &key, v.clone(), origin)?;
     }
-    walk("", overrides, base, origin, &mut Default::default())
+    Ok(())
 }
 
 /// Converts a complete table into validated parameters.
@@ -345,7 +309,8 @@ pub fn finish(t: toml::Table, origin: &str) -> Result<Params, ConfigError> {
     let p: Params = toml::Value::Table(t)
         .try_into()
         .map_err(|e: toml::de::Error| {
-            // Only enum variants can fail here (types were checked by set_key).
+            // Types and choices were checked by set_key: only a table not built from a
+            // preset can fail here.
             ConfigError::Syntax {
                 origin: origin.into(),
                 msg: e.message().to_string(),
@@ -427,32 +392,69 @@ pub fn resolve(
     finish(t, &origin)
 }
 
-/// The parameters as commented TOML: every key with its unit, meaning and source.
+/// The parameters as commented TOML: every key of the table with its unit, meaning, valid
+/// values and source.
 pub fn to_commented_toml(p: &Params, header: &str) -> String {
-    let t = to_table(p);
     let mut s = String::new();
     for line in header.lines() {
         s.push_str(&format!("# {line}\n"));
     }
     s.push_str(
-        "# Every key: value, then `# [unit] meaning (source)`. Pass back with --config FILE.\n",
+        "# Every key: `# [unit] meaning; valid: values (source: ...)`, then its value. Pass back with --config FILE.\n",
     );
-    for (section, v) in &t {
-        if let toml::Value::Table(sub) = v {
-            s.push_str(&format!("\n[{section}]\n"));
-            for (k, val) in sub {
-                let key = format!("{section}.{k}");
-                if let Some(d) = param_doc(&key) {
-                    let unit = if d.unit.is_empty() {
-                        String::new()
-                    } else {
-                        format!("[{}] ", d.unit)
-                    };
-                    s.push_str(&format!("# {unit}{} (source: {})\n", d.meaning, d.source));
-                }
-                s.push_str(&format!("{k} = {val}\n"));
-            }
+    let mut section = "";
+    for row in PARAMS {
+        let (sec, name) = row.key.split_once('.').unwrap_or(("", row.key));
+        if sec != section {
+            s.push_str(&format!("\n[{sec}]\n"));
+            section = sec;
         }
+        let unit = match row.unit {
+            "" => String::new(),
+            u => format!("[{u}] "),
+        };
+        s.push_str(&format!(
+            "# {unit}{}; valid: {} (source: {})\n",
+            row.meaning,
+            row.range_text(),
+            row.source
+        ));
+        s.push_str(&format!("{name} = {}\n", toml_value(row.get(p))));
+    }
+    s
+}
+
+/// The parameter table as Markdown (docs/parameters.md): one row per key with the value of `p`,
+/// then the cross-key rules. `label` says where the values come from.
+pub fn to_markdown(p: &Params, label: &str) -> String {
+    let cell = |text: &str| text.replace('|', "\\|");
+    let mut s = String::from(
+        "# Parameters\n\n\
+         <!-- Generated by `tether config --markdown` from the parameter table of \
+         crates/core/src/params/table.rs; a test checks it. Do not edit by hand. -->\n\n\
+         Every key of a parameter file (`tether config` prints one) and of a study's \
+         `[base.set]`, `[sweep]` and `[sample]`: its SI unit (`-` dimensionless), the values \
+         `Params::validate` accepts, the value in ",
+    );
+    s.push_str(&format!(
+        "{label}, what it means and where that value comes from.\n\n"
+    ));
+    s.push_str("| key | unit | valid values | value | meaning | source |\n");
+    s.push_str("|---|---|---|---|---|---|\n");
+    for row in PARAMS {
+        s.push_str(&format!(
+            "| `{}` | {} | {} | `{}` | {} | {} |\n",
+            row.key,
+            cell(row.unit),
+            cell(&row.range_text()),
+            toml_value(row.get(p)),
+            cell(row.meaning),
+            cell(row.source)
+        ));
+    }
+    s.push_str("\nRanges that depend on other keys, checked after every key's own range:\n\n");
+    for rule in RELATIONS {
+        s.push_str(&format!("- `{}` in {}\n", rule.key, rule.text));
     }
     s
 }
@@ -461,19 +463,105 @@ pub fn to_commented_toml(p: &Params, header: &str) -> String {
 mod tests {
     use super::*;
 
+    /// The table's keys are the tree's keys: every key of `Params` has one row (and so is
+    /// validated, documented and settable) and every row is a key.
     #[test]
-    fn every_key_documented_and_every_doc_a_key() {
+    fn the_table_lists_every_key_of_the_tree_once() {
         let keys = leaf_keys(&to_table(&Params::default()));
-        for k in &keys {
-            assert!(param_doc(k).is_some(), "undocumented key {k}");
+        let mut rows: Vec<&str> = PARAMS.iter().map(|row| row.key).collect();
+        rows.sort_unstable();
+        rows.dedup();
+        assert_eq!(rows.len(), PARAMS.len(), "a key has two rows");
+        assert_eq!(keys, rows, "toml tables list keys sorted");
+    }
+
+    /// Each key's accessor reads what serde writes, and a value set through `--set` reaches
+    /// the field the accessor reads: the table is not matched to the tree by position.
+    #[test]
+    fn every_key_is_settable_and_round_trips_through_tether_config() {
+        let base = Params::default();
+        for row in PARAMS {
+            let v = match row.kind {
+                // Halfway from the default to an end, whichever satisfies the relational rules.
+                Kind::Real { range, get, set } => {
+                    let x = [range.lo, range.hi]
+                        .map(|end| 0.5 * (end + get(&base)))
+                        .into_iter()
+                        .find(|x| {
+                            let mut p = base.clone();
+                            set(&mut p, *x);
+                            p.validate().is_ok()
+                        })
+                        .unwrap();
+                    toml::Value::Float(x)
+                }
+                Kind::Int { min, max, get, .. } => {
+                    let i = if get(&base) == max { min } else { max };
+                    toml::Value::Integer(i64::try_from(i).unwrap())
+                }
+                Kind::Flag { get, .. } => toml::Value::Boolean(!get(&base)),
+                Kind::Choice { names, get, .. } => {
+                    let other = names.iter().find(|n| **n != get(&base)).unwrap();
+                    toml::Value::String(other.to_string())
+                }
+            };
+            assert_ne!(
+                toml_value(row.get(&base)),
+                v,
+                "{}: the test value is the default",
+                row.key
+            );
+            let mut t = to_table(&base);
+            set_key(&mut t, row.key, v.clone(), "test").unwrap();
+            let p = finish(t, "test").unwrap_or_else(|e| panic!("{}: {e}", row.key));
+            assert_eq!(
+                toml_value(row.get(&p)),
+                v,
+                "{} reads the field set",
+                row.key
+            );
+            let printed = to_commented_toml(&p, "test");
+            let back = finish(parse_param_text(&printed, "mem").unwrap(), "mem").unwrap();
+            assert_eq!(back, p, "{} round-trips", row.key);
+            let mut changed = base.clone();
+            row.set(&mut changed, row.get(&p)).unwrap();
+            assert_eq!(changed, p, "{}: only this key changed", row.key);
         }
-        for d in tether_core::params::PARAM_DOCS {
+    }
+
+    /// A value just outside a key's range, given as `--set`, is refused naming that key.
+    #[test]
+    fn a_set_just_outside_each_range_is_refused_naming_the_key() {
+        for row in PARAMS {
+            let bad = match row.kind {
+                Kind::Real { range, .. } if range.hi_closed => range.hi.next_up().to_string(),
+                Kind::Real { range, .. } => format!("{:e}", range.hi),
+                Kind::Int { max, .. } => (max + 1).to_string(),
+                Kind::Flag { .. } => "1".to_string(),
+                Kind::Choice { .. } => "no_such_name".to_string(),
+            };
+            let e = resolve(None, None, &[format!("{}={bad}", row.key)])
+                .map(|_| ())
+                .unwrap_err()
+                .to_string();
             assert!(
-                keys.iter().any(|k| k == d.key),
-                "doc for missing key {}",
-                d.key
+                e.contains(&format!("`{}`", row.key)),
+                "{}={bad}: {e}",
+                row.key
             );
         }
+    }
+
+    /// docs/parameters.md is the output of `tether config --markdown`.
+    #[test]
+    fn the_parameter_doc_is_generated() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/parameters.md");
+        let doc = std::fs::read_to_string(path).unwrap_or_default();
+        let fresh = to_markdown(&Params::default(), "preset paper-thrust");
+        assert!(
+            doc == fresh,
+            "docs/parameters.md is stale: regenerate with `tether config --markdown > docs/parameters.md`"
+        );
     }
 
     #[test]
