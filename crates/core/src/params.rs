@@ -498,29 +498,35 @@ mod tests {
         }
     }
 
+    /// The key `validate` names after `change` to the paper case ("" if it accepts).
+    fn refused_key(change: impl FnOnce(&mut Params)) -> String {
+        let mut p = Params::paper_thrust();
+        change(&mut p);
+        p.validate().map_or_else(|e| e.key, |()| String::new())
+    }
+
+    /// Fields written directly, not through the table's accessors: the table checks the
+    /// field its key names.
     #[test]
     fn out_of_range_names_key() {
-        let mut p = Params::paper_thrust();
-        p.tether.modes = 0;
-        assert_eq!(p.validate().unwrap_err().key, "tether.modes");
-        let mut p = Params::paper_thrust();
-        p.satellite.mass_kg = -1.0;
-        assert_eq!(p.validate().unwrap_err().key, "satellite.mass_kg");
-        let mut p = Params::paper_thrust();
-        p.satellite.mass_kg = f64::NAN;
-        assert_eq!(p.validate().unwrap_err().key, "satellite.mass_kg");
-        let mut p = Params::paper_thrust();
-        p.thrusters.inplane_threshold_rad = 0.35;
-        assert_eq!(
-            p.validate().unwrap_err().key,
-            "thrusters.inplane_threshold_rad"
-        );
-        let mut p = Params::paper_thrust();
-        p.initial.length_m = 2.0e5;
-        assert_eq!(p.validate().unwrap_err().key, "initial.length_m");
-        let mut p = Params::paper_thrust();
-        p.tether.breaking_load_n = -1.0;
-        assert_eq!(p.validate().unwrap_err().key, "tether.breaking_load_n");
+        let cases: [(&str, fn(&mut Params)); 7] = [
+            ("tether.modes", |p| p.tether.modes = 0),
+            ("satellite.mass_kg", |p| p.satellite.mass_kg = -1.0),
+            ("satellite.mass_kg", |p| p.satellite.mass_kg = f64::NAN),
+            ("thrusters.inplane_threshold_rad", |p| {
+                p.thrusters.inplane_threshold_rad = 0.35
+            }),
+            ("initial.length_m", |p| p.initial.length_m = 2.0e5),
+            ("tether.breaking_load_n", |p| {
+                p.tether.breaking_load_n = -1.0
+            }),
+            ("events.min_satellite_altitude_m", |p| {
+                p.events.min_satellite_altitude_m = 250.0e3
+            }),
+        ];
+        for (key, change) in cases {
+            assert_eq!(refused_key(change), key);
+        }
         // The documented range of the step budget is the checked one (1..=1e9).
         for (steps, ok) in [
             (0, false),
@@ -528,19 +534,12 @@ mod tests {
             (MAX_STEPS_LIMIT, true),
             (MAX_STEPS_LIMIT + 1, false),
         ] {
-            let mut p = Params::paper_thrust();
-            p.solver.max_steps = steps;
-            assert_eq!(p.validate().is_ok(), ok, "max_steps = {steps}");
+            let key = refused_key(|p| p.solver.max_steps = steps);
+            assert_eq!(key.is_empty(), ok, "max_steps = {steps}");
         }
         assert_eq!(
             param("solver.max_steps").map(Param::range_text).as_deref(),
             Some("1 to 1000000000")
-        );
-        let mut p = Params::paper_thrust();
-        p.events.min_satellite_altitude_m = 250.0e3;
-        assert_eq!(
-            p.validate().unwrap_err().key,
-            "events.min_satellite_altitude_m"
         );
     }
 
