@@ -509,7 +509,8 @@ mod tests {
     /// field its key names.
     #[test]
     fn out_of_range_names_key() {
-        let cases: [(&str, fn(&mut Params)); 7] = [
+        type Change = fn(&mut Params);
+        let cases: [(&str, Change); 7] = [
             ("tether.modes", |p| p.tether.modes = 0),
             ("satellite.mass_kg", |p| p.satellite.mass_kg = -1.0),
             ("satellite.mass_kg", |p| p.satellite.mass_kg = f64::NAN),
