@@ -6,7 +6,6 @@
 //! threads; everything it returns is plain data.
 
 pub mod atmosphere;
-pub mod extremes;
 pub mod model;
 pub mod ode;
 pub mod outcome;

@@ -7,7 +7,7 @@
 //! model's right-hand side and are evaluated at the step midpoint (one evaluation per accepted
 //! step), and where the parabola through a step's start, midpoint and end tensions has a new
 //! lowest vertex inside the step, the dip is located by golden-section search on the dense
-//! output (`simulate.rs`, `refine_tension_dip`). tests/paper.rs compares the paper cases'
+//! output (`tracker.rs`, `refine_tension_dip`). tests/paper.rs compares the paper cases'
 //! extremes with trajectories sampled every 0.25 s.
 
 use crate::model::{Model, Outputs};
@@ -45,9 +45,10 @@ impl Default for Extremes {
 impl Extremes {
     /// Takes the state-only quantities at physical state `y`.
     pub fn track_state(&mut self, model: &Model, y: &[f64]) {
-        self.max_abs_alpha_rad = self.max_abs_alpha_rad.max(y[model.i_alpha()].abs());
-        self.max_abs_beta_rad = self.max_abs_beta_rad.max(y[model.i_beta()].abs());
-        self.max_length_m = self.max_length_m.max(y[0]);
+        let sl = model.layout();
+        self.max_abs_alpha_rad = self.max_abs_alpha_rad.max(y[sl.alpha()].abs());
+        self.max_abs_beta_rad = self.max_abs_beta_rad.max(y[sl.beta()].abs());
+        self.max_length_m = self.max_length_m.max(y[sl.length()]);
         let h = model.satellite_altitude_m(y);
         if h.is_finite() {
             self.min_satellite_altitude_m = self.min_satellite_altitude_m.min(h);

@@ -1,0 +1,620 @@
+//! Event location on the dense output, the one event path of the crate: the production
+//! driver (`simulate::run_model`) and the unit tests below call the same [`EventLocator`].
+//!
+//! [`EventLocator::solve_until`] steps an integrator until `t_stop`, the first crossing of an
+//! event function, or a stop asked for by the caller. What the caller supplies is an
+//! [`EventHandler`]: the event functions (evaluated with `&mut` access to the system, so they
+//! may use the system's physical state and outputs), one [`Direction`] per event, a check
+//! before each step and a hook after each accepted step (trajectory samples, extremes). The
+//! free function [`solve_until`] wraps a closure and a slice of directions as a handler.
+//!
+//! Per accepted step `[t_prev, t]` the locator evaluates the event functions at the step's
+//! midpoint and at its end ([`Probe::StepMid`], [`Probe::StepEnd`]); with the values at the
+//! start of the step ([`Probe::Start`]) that gives two sub-intervals. For each event in index
+//! order, the first sub-interval whose end values cross in the event's direction is the
+//! bracket; an event whose bracket starts at or after an earlier event's root is skipped; the
+//! others are located by [`root::illinois`] to `t_tol` ([`Probe::Search`] evaluations) and the
+//! earliest root wins. A root is returned on the far side of its crossing.
+//!
+//! Restart after a latch: the caller `reset`s the stepper at the event and calls
+//! [`EventLocator::restart`] with the new state (the values there become the start of the next
+//! search) before calling `solve_until` again. Calling `solve_until` again *without* a reset
+//! continues the search from the last root inside the same step.
+
+use super::{root, OdeError, OdeSystem, Stepper};
+use std::ops::ControlFlow;
+
+/// Which sign changes of an event function count as an event.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Direction {
+    /// From negative to non-negative.
+    Rising,
+    /// From positive to non-positive.
+    Falling,
+    /// Either of the above.
+    Either,
+    /// As [`Direction::Falling`], and also from exactly zero to negative: a function that
+    /// starts on its zero (a run that starts on a boundary) and leaves it to the far side.
+    FallingOrLeavingZero,
+}
+
+impl Direction {
+    /// True when an event function going from `g0` to `g1` crosses in this direction.
+    pub fn crossed(self, g0: f64, g1: f64) -> bool {
+        let rising = g0 < 0.0 && g1 >= 0.0;
+        let falling = g0 > 0.0 && g1 <= 0.0;
+        match self {
+            Direction::Rising => rising,
+            Direction::Falling => falling,
+            Direction::Either => rising || falling,
+            Direction::FallingOrLeavingZero => falling || (g0 == 0.0 && g1 < 0.0),
+        }
+    }
+}
+
+/// Why [`solve_until`] returned.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum StopReason {
+    /// The stepper reached `t_stop` (exactly) without an event.
+    TstopReached,
+    /// Event function `index` crossed zero. `t` is within `t_tol` AFTER the crossing (the
+    /// event function already has its post-crossing sign, or is zero, at `t`) and lies in the
+    /// stepper's last step, so `interpolate(t)` gives the state there.
+    RootFound {
+        /// Index of the event function.
+        index: usize,
+        /// Located event time (s).
+        t: f64,
+    },
+    /// The handler's [`EventHandler::before_step`] asked to stop; the stepper is where the
+    /// previous call left it (the end of its last step, or the last root).
+    Interrupted,
+}
+
+/// Where the locator evaluates the event functions, so that a handler can keep what it needs
+/// of an evaluation (the outputs at the step's midpoint, say) without evaluating again.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Probe {
+    /// The point a search starts from: the stepper's start, the end of a step without events,
+    /// a root the search continues from, or a point given to [`EventLocator::restart`].
+    Start,
+    /// The midpoint of the searched part of the step (interpolated).
+    StepMid,
+    /// The end of the step (the stepper's own state).
+    StepEnd,
+    /// An iterate of the root finder (interpolated).
+    Search,
+}
+
+/// The part of an accepted step the per-step hook is told about.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepSpan {
+    /// Start of the searched part [s]: the step's start, or the root the search continued
+    /// from.
+    pub t_start: f64,
+    /// End of the step [s].
+    pub t_end: f64,
+    /// The earliest located root in the span, or `t_end` when there is none [s].
+    pub t_upto: f64,
+    /// Whether an event was located in the span (at `t_upto`).
+    pub event: bool,
+}
+
+/// What [`EventLocator::solve_until`] needs from its caller.
+pub trait EventHandler<S: OdeSystem + ?Sized> {
+    /// The direction of each event function (its length is the number of events).
+    fn directions(&self) -> &[Direction];
+    /// Writes every event function at (`t`, `y`) into `g`; `at` says which point this is.
+    fn values(&mut self, sys: &mut S, at: Probe, t: f64, y: &[f64], g: &mut [f64]);
+    /// Called before each step attempt; `Break` ends the search with
+    /// [`StopReason::Interrupted`]. The default never stops.
+    fn before_step(&mut self) -> ControlFlow<()> {
+        ControlFlow::Continue(())
+    }
+    /// Called after the search of each accepted step (or of the rest of one), before an event
+    /// in it is returned; `stepper.interpolate` is valid on the span. The default does nothing.
+    fn after_step<St: Stepper<S> + ?Sized>(&mut self, sys: &mut S, stepper: &St, span: StepSpan) {
+        let _ = (sys, stepper, span);
+    }
+}
+
+/// Preallocated scratch for [`EventLocator::solve_until`]; construct once per (dimension,
+/// number of events). No call allocates.
+///
+/// It also remembers the last root it returned, so that calling `solve_until` again WITHOUT
+/// resetting the stepper continues the search from that root inside the same step (further
+/// events in the step are then found in order). Normally the caller interpolates at the root,
+/// `reset`s the stepper there, calls [`EventLocator::restart`] and `solve_until` again.
+#[derive(Clone, Debug)]
+pub struct EventLocator {
+    n_events: usize,
+    /// Event values at the start of the search (`start_t`, or the stepper's step start).
+    g_start: Vec<f64>,
+    g_mid: Vec<f64>,
+    g_end: Vec<f64>,
+    g_tmp: Vec<f64>,
+    y_tmp: Vec<f64>,
+    /// Time at which `g_start` was set by `restart`, until the next search uses it.
+    start_t: Option<f64>,
+    /// (t_prev, t, t_root) of the last returned root.
+    resume: Option<(f64, f64, f64)>,
+}
+
+impl EventLocator {
+    /// Allocates scratch for a state of length `dim` and `n_events` event functions.
+    pub fn new(dim: usize, n_events: usize) -> Self {
+        EventLocator {
+            n_events,
+            g_start: vec![0.0; n_events],
+            g_mid: vec![0.0; n_events],
+            g_end: vec![0.0; n_events],
+            g_tmp: vec![0.0; n_events],
+            y_tmp: vec![0.0; dim],
+            start_t: None,
+            resume: None,
+        }
+    }
+
+    /// Number of event functions this locator was built for.
+    pub fn n_events(&self) -> usize {
+        self.n_events
+    }
+
+    /// The event values at the point the next search starts from (after [`Self::restart`]:
+    /// those at its point).
+    pub fn start_values(&self) -> &[f64] {
+        &self.g_start
+    }
+
+    /// Evaluates the event functions at (`t`, `y`) ([`Probe::Start`]) as the start of the next
+    /// search. Call it after every change at `t` of the state or of what the event functions
+    /// depend on (a latch), and after `reset`ting the stepper at `t`; the next `solve_until`
+    /// then uses these values instead of evaluating the stepper's start again.
+    pub fn restart<S, H>(&mut self, sys: &mut S, handler: &mut H, t: f64, y: &[f64])
+    where
+        S: OdeSystem + ?Sized,
+        H: EventHandler<S> + ?Sized,
+    {
+        handler.values(sys, Probe::Start, t, y, &mut self.g_start);
+        self.start_t = Some(t);
+    }
+
+    /// Integrates from the stepper's current state until `t_stop`, the first root of any event
+    /// function (crossing in its direction), or a stop asked for by the handler. Roots are
+    /// located on the dense output to `t_tol` seconds (see the module documentation).
+    ///
+    /// * Crossings are detected by sign changes between the probe points of each accepted
+    ///   step (a zero at the starting point counts only for
+    ///   [`Direction::FallingOrLeavingZero`]); two crossings of the same function within one
+    ///   half step cancel and are missed, so keep `h_max` below the shortest expected sign
+    ///   interval. If several functions cross in one step, the earliest root is returned.
+    /// * The stepper is left at the end of the step containing the root, so
+    ///   `interpolate(t_root)` is valid.
+    ///
+    /// # Panics
+    /// If `handler.directions().len()` differs from [`Self::n_events`].
+    pub fn solve_until<S, St, H>(
+        &mut self,
+        stepper: &mut St,
+        sys: &mut S,
+        t_stop: f64,
+        t_tol: f64,
+        handler: &mut H,
+    ) -> Result<StopReason, OdeError>
+    where
+        S: OdeSystem + ?Sized,
+        St: Stepper<S> + ?Sized,
+        H: EventHandler<S> + ?Sized,
+    {
+        assert_eq!(
+            handler.directions().len(),
+            self.n_events,
+            "one direction per event"
+        );
+        if let Some(found) = self.continue_step(stepper, sys, t_tol, handler) {
+            return Ok(found);
+        }
+        loop {
+            if stepper.t() >= t_stop {
+                return Ok(StopReason::TstopReached);
+            }
+            if handler.before_step().is_break() {
+                return Ok(StopReason::Interrupted);
+            }
+            stepper.step(sys, t_stop)?;
+            if !stepper.y().iter().all(|v| v.is_finite()) {
+                return Err(OdeError::NonFinite {
+                    t: stepper.t_prev(),
+                });
+            }
+            let (t_lo, t_hi) = (stepper.t_prev(), stepper.t());
+            if let Some(found) = self.search(stepper, sys, t_tol, handler, t_lo) {
+                return Ok(found);
+            }
+            handler.values(sys, Probe::Start, t_hi, stepper.y(), &mut self.g_start);
+        }
+    }
+
+    /// The start of a `solve_until` call: the values where the search starts (unless
+    /// `restart` gave them), and the search of the rest of the current step when the call
+    /// continues from the last root without a reset.
+    fn continue_step<S, St, H>(
+        &mut self,
+        stepper: &St,
+        sys: &mut S,
+        t_tol: f64,
+        handler: &mut H,
+    ) -> Option<StopReason>
+    where
+        S: OdeSystem + ?Sized,
+        St: Stepper<S> + ?Sized,
+        H: EventHandler<S> + ?Sized,
+    {
+        let from = match self.resume.take() {
+            Some((tp, t, tr)) if tp == stepper.t_prev() && t == stepper.t() && tr < t => Some(tr),
+            _ => None,
+        };
+        let t0 = from.unwrap_or(stepper.t());
+        if self.start_t.take() != Some(t0) {
+            let y0: &[f64] = match from {
+                Some(tr) => {
+                    stepper.interpolate(tr, &mut self.y_tmp);
+                    &self.y_tmp
+                }
+                None => stepper.y(),
+            };
+            handler.values(sys, Probe::Start, t0, y0, &mut self.g_start);
+        }
+        let t_lo = from?;
+        let found = self.search(stepper, sys, t_tol, handler, t_lo);
+        if found.is_none() {
+            handler.values(
+                sys,
+                Probe::Start,
+                stepper.t(),
+                stepper.y(),
+                &mut self.g_start,
+            );
+        }
+        found
+    }
+
+    /// Searches `[t_lo, stepper.t()]` (inside the stepper's last step; `g_start` holds the
+    /// values at `t_lo`), calls the per-step hook, and returns the earliest root.
+    fn search<S, St, H>(
+        &mut self,
+        stepper: &St,
+        sys: &mut S,
+        t_tol: f64,
+        handler: &mut H,
+        t_lo: f64,
+    ) -> Option<StopReason>
+    where
+        S: OdeSystem + ?Sized,
+        St: Stepper<S> + ?Sized,
+        H: EventHandler<S> + ?Sized,
+    {
+        let t_hi = stepper.t();
+        let t_mid = 0.5 * (t_lo + t_hi);
+        // The midpoint first: a system that caches its last evaluations then still holds the
+        // step end (which the stepper itself evaluated) afterwards.
+        stepper.interpolate(t_mid, &mut self.y_tmp);
+        handler.values(sys, Probe::StepMid, t_mid, &self.y_tmp, &mut self.g_mid);
+        handler.values(sys, Probe::StepEnd, t_hi, stepper.y(), &mut self.g_end);
+        let first = self.earliest_root(stepper, sys, t_tol, handler, [t_lo, t_mid, t_hi]);
+        let span = StepSpan {
+            t_start: t_lo,
+            t_end: t_hi,
+            t_upto: first.map_or(t_hi, |(_, t)| t),
+            event: first.is_some(),
+        };
+        handler.after_step(sys, stepper, span);
+        let (index, t) = first?;
+        self.resume = Some((stepper.t_prev(), t_hi, t));
+        Some(StopReason::RootFound { index, t })
+    }
+
+    /// The earliest crossing over the two sub-intervals between the probe times `pts`, whose
+    /// values are in `g_start`, `g_mid` and `g_end`.
+    fn earliest_root<S, St, H>(
+        &mut self,
+        stepper: &St,
+        sys: &mut S,
+        t_tol: f64,
+        handler: &mut H,
+        pts: [f64; 3],
+    ) -> Option<(usize, f64)>
+    where
+        S: OdeSystem + ?Sized,
+        St: Stepper<S> + ?Sized,
+        H: EventHandler<S> + ?Sized,
+    {
+        let mut first: Option<(usize, f64)> = None;
+        for k in 0..self.n_events {
+            let dir = handler.directions()[k];
+            let g = [self.g_start[k], self.g_mid[k], self.g_end[k]];
+            let Some(w) = (0..2).find(|&w| dir.crossed(g[w], g[w + 1])) else {
+                continue;
+            };
+            let (lo, hi) = (pts[w], pts[w + 1]);
+            if first.is_some_and(|(_, tf)| tf <= lo) {
+                continue;
+            }
+            let (y_tmp, g_tmp) = (&mut self.y_tmp, &mut self.g_tmp);
+            let f = |tau: f64| {
+                stepper.interpolate(tau, y_tmp);
+                handler.values(sys, Probe::Search, tau, y_tmp, g_tmp);
+                g_tmp[k]
+            };
+            let root = root::illinois(f, lo, g[w], hi, g[w + 1], t_tol);
+            if first.is_none_or(|(_, tf)| root < tf) {
+                first = Some((k, root));
+            }
+        }
+        first
+    }
+}
+
+/// An [`EventHandler`] from a closure `events(sys, t, y, g)` and a slice of directions.
+struct FnHandler<'d, G> {
+    directions: &'d [Direction],
+    events: G,
+}
+
+impl<S, G> EventHandler<S> for FnHandler<'_, G>
+where
+    S: OdeSystem + ?Sized,
+    G: FnMut(&mut S, f64, &[f64], &mut [f64]),
+{
+    fn directions(&self) -> &[Direction] {
+        self.directions
+    }
+    fn values(&mut self, sys: &mut S, _at: Probe, t: f64, y: &[f64], g: &mut [f64]) {
+        (self.events)(sys, t, y, g);
+    }
+}
+
+/// [`EventLocator::solve_until`] with the event functions as a closure: `events(sys, t, y, g)`
+/// writes all event functions `g_k(t, y)` into `g` (`g.len() == directions.len() ==
+/// locator.n_events()`).
+///
+/// # Panics
+/// If `directions.len()` differs from `locator.n_events()`.
+pub fn solve_until<S, St, G>(
+    stepper: &mut St,
+    sys: &mut S,
+    t_stop: f64,
+    directions: &[Direction],
+    t_tol: f64,
+    events: G,
+    locator: &mut EventLocator,
+) -> Result<StopReason, OdeError>
+where
+    S: OdeSystem + ?Sized,
+    St: Stepper<S> + ?Sized,
+    G: FnMut(&mut S, f64, &[f64], &mut [f64]),
+{
+    let mut handler = FnHandler { directions, events };
+    locator.solve_until(stepper, sys, t_stop, t_tol, &mut handler)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_problems::{FreeFall, HarmonicOscillator};
+    use super::super::{Dop853, Dopri5, StepperOptions};
+    use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn directions_count_the_documented_sign_changes() {
+        use Direction::*;
+        // (g0, g1) -> [Rising, Falling, Either, FallingOrLeavingZero]
+        let table = [
+            ((-1.0, 1.0), [true, false, true, false]),
+            ((-1.0, 0.0), [true, false, true, false]),
+            ((1.0, -1.0), [false, true, true, true]),
+            ((1.0, 0.0), [false, true, true, true]),
+            ((0.0, -1.0), [false, false, false, true]),
+            ((0.0, 1.0), [false, false, false, false]),
+            ((1.0, 2.0), [false, false, false, false]),
+            ((f64::NAN, -1.0), [false, false, false, false]),
+        ];
+        for ((g0, g1), want) in table {
+            let got = [Rising, Falling, Either, FallingOrLeavingZero].map(|d| d.crossed(g0, g1));
+            assert_eq!(got, want, "g0 = {g0}, g1 = {g1}");
+        }
+    }
+
+    #[test]
+    fn leaving_zero_is_an_event_at_the_start_only_for_its_direction() {
+        // v = -sin t starts on its zero and falls; it next falls through zero at t = 2π
+        // (exact). FallingOrLeavingZero reports the start, Falling the crossing at 2π.
+        for (dir, expected) in [
+            (Direction::FallingOrLeavingZero, 0.0),
+            (Direction::Falling, 2.0 * PI),
+        ] {
+            let mut sys = HarmonicOscillator::new(1.0);
+            let mut st = Dop853::new(2, StepperOptions::with_tol(1e-10, 1e-10));
+            let y0 = sys.y0();
+            st.reset(&mut sys, 0.0, &y0);
+            let mut loc = EventLocator::new(2, 1);
+            let ev = |_: &mut HarmonicOscillator, _: f64, y: &[f64], g: &mut [f64]| g[0] = y[1];
+            let r = solve_until(&mut st, &mut sys, 10.0, &[dir], 1e-12, ev, &mut loc).unwrap();
+            let StopReason::RootFound { index: 0, t } = r else {
+                panic!("{dir:?}: {r:?}")
+            };
+            assert!((t - expected).abs() < 1e-8, "{dir:?}: {t}");
+        }
+    }
+
+    /// A handler that records every probe and every span, and can stop after some steps.
+    struct Recorder {
+        directions: Vec<Direction>,
+        probes: Vec<(Probe, f64)>,
+        spans: Vec<StepSpan>,
+        stop_after_steps: usize,
+    }
+
+    impl Recorder {
+        fn new(directions: Vec<Direction>) -> Self {
+            Recorder {
+                directions,
+                probes: Vec::new(),
+                spans: Vec::new(),
+                stop_after_steps: usize::MAX,
+            }
+        }
+    }
+
+    impl EventHandler<HarmonicOscillator> for Recorder {
+        fn directions(&self) -> &[Direction] {
+            &self.directions
+        }
+        fn values(
+            &mut self,
+            _: &mut HarmonicOscillator,
+            at: Probe,
+            t: f64,
+            y: &[f64],
+            g: &mut [f64],
+        ) {
+            self.probes.push((at, t));
+            g[0] = y[0];
+        }
+        fn before_step(&mut self) -> ControlFlow<()> {
+            if self.spans.len() >= self.stop_after_steps {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        }
+        fn after_step<St: Stepper<HarmonicOscillator> + ?Sized>(
+            &mut self,
+            _: &mut HarmonicOscillator,
+            stepper: &St,
+            span: StepSpan,
+        ) {
+            assert_eq!(span.t_end, stepper.t());
+            self.spans.push(span);
+        }
+    }
+
+    /// The hook sees every accepted step once, in order and without gaps, up to the event
+    /// (x = cos t falls through 0 at π/2, exact); each step is probed at its start, midpoint
+    /// and end, in that order, before any root-finder iterate.
+    #[test]
+    fn hook_sees_every_step_and_the_probes_come_in_order() {
+        let mut sys = HarmonicOscillator::new(1.0);
+        let mut st = Dopri5::new(2, StepperOptions::with_tol(1e-9, 1e-9));
+        let y0 = sys.y0();
+        st.reset(&mut sys, 0.0, &y0);
+        let mut loc = EventLocator::new(2, 1);
+        let mut h = Recorder::new(vec![Direction::Falling]);
+        let r = loc
+            .solve_until(&mut st, &mut sys, 10.0, 1e-12, &mut h)
+            .unwrap();
+        let StopReason::RootFound { index: 0, t } = r else {
+            panic!("{r:?}")
+        };
+        assert!((t - PI / 2.0).abs() < 1e-9, "{t}");
+        let steps = Stepper::<HarmonicOscillator>::stats(&st).steps as usize;
+        assert_eq!(h.spans.len(), steps);
+        assert_eq!(h.spans[0].t_start, 0.0);
+        for w in h.spans.windows(2) {
+            assert_eq!(w[0].t_end, w[1].t_start);
+            assert!(!w[0].event && w[0].t_upto == w[0].t_end);
+        }
+        let last = h.spans[steps - 1];
+        assert!(last.event && last.t_upto == t && last.t_start < t && t <= last.t_end);
+        // Per step: Start (the first from the stepper's start, later the previous step end),
+        // StepMid, StepEnd; Search iterates only in the last step.
+        let mut k = 0;
+        for (i, span) in h.spans.iter().enumerate() {
+            let mid = 0.5 * (span.t_start + span.t_end);
+            assert_eq!(h.probes[k], (Probe::Start, span.t_start), "step {i}");
+            assert_eq!(h.probes[k + 1], (Probe::StepMid, mid), "step {i}");
+            assert_eq!(h.probes[k + 2], (Probe::StepEnd, span.t_end), "step {i}");
+            k += 3;
+            if i + 1 < steps {
+                continue;
+            }
+            assert!(h.probes[k..].iter().all(|p| p.0 == Probe::Search));
+            assert!(h.probes.len() > k, "the root was located by iteration");
+        }
+    }
+
+    #[test]
+    fn before_step_break_interrupts_without_stepping() {
+        let mut sys = HarmonicOscillator::new(1.0);
+        let mut st = Dopri5::new(2, StepperOptions::with_tol(1e-9, 1e-9));
+        let y0 = sys.y0();
+        st.reset(&mut sys, 0.0, &y0);
+        let mut loc = EventLocator::new(2, 1);
+        let mut h = Recorder::new(vec![Direction::Falling]);
+        h.stop_after_steps = 3;
+        let r = loc
+            .solve_until(&mut st, &mut sys, 10.0, 1e-12, &mut h)
+            .unwrap();
+        assert_eq!(r, StopReason::Interrupted);
+        assert_eq!(Stepper::<HarmonicOscillator>::stats(&st).steps, 3);
+        assert_eq!(h.spans.len(), 3);
+        assert_eq!(Stepper::<HarmonicOscillator>::t(&st), h.spans[2].t_end);
+    }
+
+    /// A bouncing ball, the driver's pattern of a latch: the event set depends on state the
+    /// handler switches at an event (here: whether the ball has bounced), the state jumps at
+    /// the event (restart), and a non-terminal event that changes nothing continues without a
+    /// reset. Free fall from h0 = 100 m, g = 9.81 m/s²: impact at t₁ = √(2h₀/g) with speed
+    /// g t₁, bounce with restitution e = 0.5, apex at t₁ + e t₁, next impact at t₁ + 2 e t₁
+    /// (exact; the solution is quadratic, so the dense output is exact too).
+    #[test]
+    fn restart_after_a_latch_and_continue_after_a_passive_event() {
+        struct Ball {
+            bounced: bool,
+        }
+        impl EventHandler<FreeFall> for Ball {
+            fn directions(&self) -> &[Direction] {
+                &[Direction::Falling, Direction::Falling]
+            }
+            fn values(&mut self, _: &mut FreeFall, _: Probe, _: f64, y: &[f64], g: &mut [f64]) {
+                g[0] = y[0];
+                g[1] = if self.bounced { y[1] } else { 1.0 };
+            }
+        }
+        let (e, mut sys) = (0.5, FreeFall::new(9.81, 100.0));
+        let t1 = sys.impact_time();
+        let mut st = Dop853::new(2, StepperOptions::with_tol(1e-10, 1e-10));
+        let y0 = sys.y0();
+        st.reset(&mut sys, 0.0, &y0);
+        let mut loc = EventLocator::new(2, 2);
+        let mut ball = Ball { bounced: false };
+        let solve = |loc: &mut EventLocator,
+                     st: &mut Dop853,
+                     sys: &mut FreeFall,
+                     ball: &mut Ball| {
+            match loc.solve_until(st, sys, 100.0, 1e-12, ball).unwrap() {
+                StopReason::RootFound { index, t } => (index, t),
+                other => panic!("{other:?}"),
+            }
+        };
+        let (k, t) = solve(&mut loc, &mut st, &mut sys, &mut ball);
+        assert!(k == 0 && (t - t1).abs() < 1e-9, "impact {k} {t} vs {t1}");
+        let mut y = [0.0; 2];
+        Stepper::<FreeFall>::interpolate(&st, t, &mut y);
+        y = [0.0, -e * y[1]];
+        ball.bounced = true;
+        st.reset(&mut sys, t, &y);
+        loc.restart(&mut sys, &mut ball, t, &y);
+        let (k, t_apex) = solve(&mut loc, &mut st, &mut sys, &mut ball);
+        assert!(
+            k == 1 && (t_apex - (t1 + e * t1)).abs() < 1e-8,
+            "apex {k} {t_apex}"
+        );
+        let (k, t2) = solve(&mut loc, &mut st, &mut sys, &mut ball);
+        assert!(
+            k == 0 && (t2 - (t1 + 2.0 * e * t1)).abs() < 1e-8,
+            "impact {k} {t2}"
+        );
+    }
+}

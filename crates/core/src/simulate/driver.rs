@@ -1,0 +1,401 @@
+//! The driver of one run: the initial latches and immediate terminations, the loop that hands
+//! the stepper, the scaled system and the tracker to the event locator, what each located
+//! event does (terminate, latch a thruster, stop or release the drum brake) with the restart
+//! of the integrator after it, and the summary's totals at the end.
+
+use super::events::Event;
+use super::extremes::Extremes;
+use super::tracker::{Interrupt, Tracker};
+use super::trajectory::RowKind;
+use super::{empty_summary, Outcome, RunOptions, ScaledSystem, Summary, Trajectory};
+use crate::model::{AxialLatch, Model};
+use crate::ode::{AnyStepper, EventLocator, OdeError, OdeSystem, StepperOptions, StopReason};
+use crate::ode::{Stepper, Tolerances};
+use crate::params::TetherEndAction;
+use crate::state::StateLayout;
+
+/// How a run ended, when it has ended: its outcome and time [s].
+type Terminal = Option<(Outcome, f64)>;
+
+/// The state of one run between events.
+pub(super) struct Driver<'m> {
+    model: &'m Model,
+    sys: ScaledSystem<'m>,
+    stepper: AnyStepper,
+    loc: EventLocator,
+    tr: Tracker<'m>,
+    summary: Summary,
+    /// Time of `yi` [s].
+    t: f64,
+    /// Internal state at `t`.
+    yi: Vec<f64>,
+}
+
+impl<'m> Driver<'m> {
+    pub(super) fn new(model: &'m Model, opts: &RunOptions) -> Self {
+        let p = &model.params;
+        let n = model.dim();
+        let sopts = StepperOptions {
+            tol: Tolerances {
+                rtol: p.solver.rtol,
+                atol: p.solver.atol,
+            },
+            h_init: None,
+            h_max: p.solver.max_step_s,
+            h_min: 1e-10,
+            max_steps: p.solver.max_steps,
+        };
+        Driver {
+            model,
+            sys: ScaledSystem::new(model),
+            stepper: AnyStepper::new(p.solver.method, n, sopts),
+            loc: EventLocator::new(n, Event::ALL.len()),
+            tr: Tracker::new(model, opts),
+            summary: empty_summary(p.initial.length_m),
+            t: 0.0,
+            yi: vec![0.0; n],
+        }
+    }
+
+    /// Runs to the end: the event locator integrates until an event, the time limit, a stop
+    /// (cancellation, wall clock) or a failure; each event is acted on and the search goes on.
+    pub(super) fn run(mut self) -> (Summary, Option<Trajectory>) {
+        let mut terminal = self.start();
+        let p = &self.model.params;
+        while terminal.is_none() {
+            let found = self.loc.solve_until(
+                &mut self.stepper,
+                &mut self.sys,
+                p.events.time_limit_s,
+                p.solver.event_tol_s,
+                &mut self.tr,
+            );
+            match found {
+                Ok(StopReason::RootFound { index, t }) => {
+                    terminal = self.at_event(Event::from_index(index), t);
+                }
+                Ok(StopReason::TstopReached) => {
+                    self.sync_to_stepper();
+                    terminal = Some((Outcome::Timeout, self.t));
+                }
+                Ok(StopReason::Interrupted) => {
+                    self.sync_to_stepper();
+                    self.interrupted();
+                    break;
+                }
+                Err(e) => {
+                    self.sync_to_stepper();
+                    self.failed(e);
+                    break;
+                }
+            }
+        }
+        self.finish(terminal)
+    }
+
+    /// Moves the driver's point to the stepper's (the end of its last step, or its restart).
+    fn sync_to_stepper(&mut self) {
+        self.t = Stepper::<ScaledSystem>::t(&self.stepper);
+        self.yi
+            .copy_from_slice(Stepper::<ScaledSystem>::y(&self.stepper));
+    }
+
+    /// Evaluates the event values at (`t`, `yi`) after a latch or state change; they are the
+    /// start of the locator's next search.
+    fn refresh(&mut self) {
+        self.loc
+            .restart(&mut self.sys, &mut self.tr, self.t, &self.yi);
+    }
+
+    /// The event function of `e` at the current point (as of the last [`Self::refresh`]).
+    fn g(&self, e: Event) -> f64 {
+        self.loc.start_values()[e.index()]
+    }
+
+    /// The initial state, the latches and the drum brake already met at t = 0, the start row
+    /// and the immediate terminations.
+    fn start(&mut self) -> Terminal {
+        let y0 = self.model.initial_state();
+        self.sys.to_internal(&y0, &mut self.yi);
+        self.refresh();
+        loop {
+            let mut changed = false;
+            for e in [Event::InplaneOn, Event::OutofplaneOn, Event::AxialOn] {
+                if self.g(e) <= 0.0 {
+                    self.latch(e);
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+            self.refresh();
+        }
+        self.tr.ext.track(self.model, &self.tr.yp, &self.sys.out);
+        self.push_row(RowKind::Start);
+        let p = &self.model.params;
+        if self.g(Event::Slack) <= 0.0 && p.events.stop_at_slack {
+            return Some((Outcome::Slack, 0.0));
+        }
+        if self.g(Event::WrapupAlpha) <= 0.0 || self.g(Event::WrapupBeta) <= 0.0 {
+            return Some((Outcome::Wrapup, 0.0));
+        }
+        if let Some(o) = self.floor_or_break() {
+            return Some((o, 0.0));
+        }
+        if self.g(Event::TetherEnd) <= 0.0 && self.paying_out_at_start() {
+            if let Some(o) = self.tether_end() {
+                return Some((o, 0.0));
+            }
+        }
+        self.stepper.reset(&mut self.sys, self.t, &self.yi);
+        None
+    }
+
+    /// Altitude floor or breaking load already passed at the current point.
+    fn floor_or_break(&self) -> Option<Outcome> {
+        if self.g(Event::AltitudeFloor) <= 0.0 {
+            Some(Outcome::AltitudeFloor)
+        } else if self.g(Event::TetherBreak) <= 0.0 {
+            Some(Outcome::TetherBroken)
+        } else {
+            None
+        }
+    }
+
+    /// At t = 0 with the whole tether out: is the reel paying out (u₁ > 0, or u₁ = 0 and
+    /// u̇₁ ≥ 0)? Then the brake engages at once.
+    fn paying_out_at_start(&mut self) -> bool {
+        let iu = self.model.layout().reel_rate();
+        let mut dy = vec![0.0; self.yi.len()];
+        self.sys.rhs(self.t, &self.yi, &mut dy);
+        let u1 = self.yi[iu];
+        u1 > 0.0 || (u1 == 0.0 && dy[iu] >= 0.0)
+    }
+
+    /// Ends the run after the tracker asked to stop: `failed` when cancelled, `timeout` when
+    /// the wall-clock budget ran out.
+    fn interrupted(&mut self) {
+        match self.tr.interrupt {
+            Some(Interrupt::WallLimit(limit)) => self.out_of_budget(format!(
+                "wall-clock limit of {limit} s reached at t = {} s",
+                self.t
+            )),
+            Some(Interrupt::Cancelled) | None => {
+                self.fail(self.t, format!("cancelled at t = {} s", self.t));
+            }
+        }
+    }
+
+    /// Ends the run on an integrator error: `timeout` when the step budget is used up,
+    /// `failed` otherwise.
+    fn failed(&mut self, e: OdeError) {
+        match e {
+            OdeError::TooManySteps { t, max_steps } => self.out_of_budget(format!(
+                "step budget solver.max_steps = {max_steps} used up at t = {t} s"
+            )),
+            e => {
+                let msg = self.explain_failure(e.to_string(), self.t == 0.0);
+                self.fail(self.t, msg);
+            }
+        }
+    }
+
+    /// Ends the run as `timeout` because its wall-clock or step budget ran out.
+    fn out_of_budget(&mut self, msg: String) {
+        self.summary.outcome = Outcome::Timeout;
+        self.summary.error = Some(msg);
+        self.summary.end_time_s = self.t;
+    }
+
+    /// A failure message, with the violated constraint of the initial state when the run
+    /// fails before its first accepted step.
+    fn explain_failure(&self, msg: String, at_start: bool) -> String {
+        if !at_start {
+            return msg;
+        }
+        match self.model.initial_state_problem() {
+            Some(why) => format!("{msg}: the initial state is not usable: {why}"),
+            None => msg,
+        }
+    }
+
+    fn fail(&mut self, t: f64, msg: String) {
+        self.summary.outcome = Outcome::Failed;
+        self.summary.error = Some(msg);
+        self.summary.end_time_s = t;
+    }
+
+    /// A trajectory row at the current point (as of the last evaluation).
+    fn push_row(&mut self, kind: RowKind) {
+        self.tr.push_row(kind, self.t, &self.sys.out);
+    }
+
+    /// Moves to the located event at `tr` and acts on it; restarts the integrator there
+    /// unless the run ends.
+    fn at_event(&mut self, e: Event, tr: f64) -> Terminal {
+        Stepper::<ScaledSystem>::interpolate(&self.stepper, tr, &mut self.yi);
+        self.t = tr;
+        self.refresh();
+        if e != Event::TetherEnd {
+            self.tr.ext.track(self.model, &self.tr.yp, &self.sys.out);
+        }
+        let terminal = match e {
+            Event::Completion => {
+                self.summary.retrieval_time_s = Some(tr);
+                Some(Outcome::Completed)
+            }
+            Event::Slack => return self.slack(),
+            Event::WrapupAlpha | Event::WrapupBeta => Some(Outcome::Wrapup),
+            Event::AltitudeFloor => Some(Outcome::AltitudeFloor),
+            Event::TetherBreak => Some(Outcome::TetherBroken),
+            Event::TetherEnd => self.tether_end(),
+            Event::BrakeRelease => {
+                self.release_brake();
+                None
+            }
+            Event::InplaneOn | Event::OutofplaneOn | Event::AxialOn => {
+                self.latch(e);
+                self.refresh();
+                self.push_row(match e {
+                    Event::InplaneOn => RowKind::InplaneOn,
+                    Event::OutofplaneOn => RowKind::OutofplaneOn,
+                    _ => RowKind::AxialOn,
+                });
+                None
+            }
+        };
+        if terminal.is_none() {
+            self.stepper.reset(&mut self.sys, self.t, &self.yi);
+        }
+        terminal.map(|o| (o, tr))
+    }
+
+    /// Slack at the current point: ends the run (`events.stop_at_slack`), or is recorded and
+    /// switched off. A slack that does not stop the run changes nothing in the right-hand
+    /// side, so the integrator is not restarted: the locator goes on searching the rest of the
+    /// current step from the slack.
+    fn slack(&mut self) -> Terminal {
+        if self.summary.slack_time_s.is_none() {
+            self.summary.slack_time_s = Some(self.t);
+            self.summary.slack_length_m = Some(self.tr.yp[StateLayout::LENGTH]);
+        }
+        if self.model.params.events.stop_at_slack {
+            return Some((Outcome::Slack, self.t));
+        }
+        self.tr.slack_seen = true;
+        self.refresh();
+        None
+    }
+
+    /// Switches a thruster latch on at the current point.
+    fn latch(&mut self, e: Event) {
+        let t = self.t;
+        match e {
+            Event::InplaneOn => {
+                self.sys.latches.inplane = true;
+                self.summary.first_fire_inplane_s = Some(t);
+            }
+            Event::OutofplaneOn => {
+                self.sys.latches.outofplane = true;
+                self.summary.first_fire_outofplane_s = Some(t);
+            }
+            _ => {
+                let length_m = self.tr.yp[StateLayout::LENGTH];
+                self.sys.latches.axial = Some(AxialLatch {
+                    since_s: t,
+                    length_m,
+                });
+                self.summary.first_fire_axial_s = Some(t);
+                self.summary.axial_on_length_m = Some(length_m);
+            }
+        }
+    }
+
+    /// The whole tether is out at the current point: end the run (`stop`) or stop the drum
+    /// with the brake (`brake`), releasing it at once if the law already commands reel-in.
+    fn tether_end(&mut self) -> Option<Outcome> {
+        let model = self.model;
+        self.summary.tether_end_count += 1;
+        self.summary.first_tether_end_s.get_or_insert(self.t);
+        self.sys.to_physical(&self.yi, &mut self.tr.yp);
+        match model.params.events.at_tether_end {
+            TetherEndAction::Stop => {
+                // The located point lies within the event tolerance past the end.
+                let yp = &mut self.tr.yp;
+                yp[StateLayout::LENGTH] = yp[StateLayout::LENGTH].min(model.params.tether.length_m);
+                self.sys.to_internal(&self.tr.yp, &mut self.yi);
+                self.refresh();
+                self.tr.ext.track(model, &self.tr.yp, &self.sys.out);
+                Some(Outcome::TetherEnd)
+            }
+            TetherEndAction::Brake => {
+                let stop = model.apply_drum_stop(&mut self.tr.yp);
+                self.summary.brake_energy_lost_j += stop.energy_lost_j;
+                self.sys.to_internal(&self.tr.yp, &mut self.yi);
+                self.sys.latches.brake = true;
+                self.refresh();
+                self.tr.ext.track(model, &self.tr.yp, &self.sys.out);
+                self.push_row(RowKind::TetherEnd);
+                if self.g(Event::BrakeRelease) <= 0.0 {
+                    self.release_brake();
+                }
+                // The impact load may break the tether or the stop may end the run at once.
+                self.floor_or_break()
+            }
+        }
+    }
+
+    /// Releases the brake; the held reel is at rest (u₁ = 0 exactly, whatever an IMEX
+    /// method's split did to the unused u₁ component during the hold).
+    fn release_brake(&mut self) {
+        let iu = self.model.layout().reel_rate();
+        self.yi[iu] = 0.0;
+        self.sys.latches.brake = false;
+        self.refresh();
+        self.push_row(RowKind::BrakeRelease);
+    }
+
+    /// The final row and the summary's totals.
+    fn finish(mut self, terminal: Terminal) -> (Summary, Option<Trajectory>) {
+        if let Some((outcome, tt)) = terminal {
+            self.summary.outcome = outcome;
+            self.summary.end_time_s = tt;
+        }
+        let end_time_s = self.summary.end_time_s;
+        let mut d = vec![0.0; self.yi.len()];
+        self.sys.rhs(end_time_s, &self.yi, &mut d);
+        self.sys.to_physical(&self.yi, &mut self.tr.yp);
+        let yp = &self.tr.yp;
+        let ended_finite =
+            self.summary.outcome != Outcome::Failed || yp.iter().all(|v| v.is_finite());
+        if ended_finite {
+            self.tr.push_row(RowKind::End, end_time_s, &self.sys.out);
+        }
+        self.totals();
+        (self.summary, self.tr.traj)
+    }
+
+    /// The summary's final state, impulses, work counters and extremes.
+    fn totals(&mut self) {
+        let sl = self.model.layout();
+        let (s, yp) = (&mut self.summary, &self.tr.yp);
+        s.final_length_m = yp[sl.length()];
+        s.impulse_inplane_n_s = yp[sl.impulse_inplane()];
+        s.impulse_outofplane_n_s = yp[sl.impulse_outofplane()];
+        s.impulse_axial_n_s = yp[sl.impulse_axial()];
+        s.total_impulse_n_s =
+            s.impulse_inplane_n_s + s.impulse_outofplane_n_s + s.impulse_axial_n_s;
+        let stats = Stepper::<ScaledSystem>::stats(&self.stepper);
+        s.steps = stats.steps;
+        s.rejected_steps = stats.rejected;
+        s.rhs_evals = self.sys.evals;
+        let x = &self.tr.ext;
+        s.min_tension_n = Extremes::finite_or_nan(x.min_tension_n);
+        s.max_tension_n = Extremes::finite_or_nan(x.max_tension_n);
+        s.max_abs_alpha_rad = x.max_abs_alpha_rad;
+        s.max_abs_beta_rad = x.max_abs_beta_rad;
+        s.max_length_m = Extremes::finite_or_nan(x.max_length_m);
+        s.min_satellite_altitude_m = Extremes::finite_or_nan(x.min_satellite_altitude_m);
+    }
+}

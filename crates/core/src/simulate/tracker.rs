@@ -1,0 +1,295 @@
+//! What a run records between events, as the event locator's [`EventHandler`]: the event
+//! functions at each probe point (with the outputs there), and after each accepted step the
+//! summary's extremes (step end, interior points, a refined tension dip) and the trajectory
+//! samples; before each step the cancellation flag and the wall-clock budget.
+
+use super::events::{event_values, Event};
+use super::extremes::Extremes;
+use super::trajectory::{RowKind, Trajectory};
+use super::{RunOptions, ScaledSystem, WALL_CHECK_STEPS};
+use crate::model::{Model, Outputs};
+use crate::ode::{Direction, EventHandler, Probe, StepSpan, Stepper};
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Why the tracker asked the locator to stop before a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Interrupt {
+    /// The cancellation flag was set.
+    Cancelled,
+    /// The wall-clock limit [s] was used up.
+    WallLimit(f64),
+}
+
+/// The cancellation flag and the wall-clock budget of one run.
+struct Budget {
+    cancel: Option<Arc<AtomicBool>>,
+    wall_limit_s: Option<f64>,
+    wall_start: Instant,
+    steps_since_check: u32,
+}
+
+impl Budget {
+    /// Reads the flag every step and the clock every [`WALL_CHECK_STEPS`] steps.
+    fn check(&mut self) -> Option<Interrupt> {
+        if self
+            .cancel
+            .as_ref()
+            .is_some_and(|c| c.load(Ordering::Relaxed))
+        {
+            return Some(Interrupt::Cancelled);
+        }
+        let limit = self.wall_limit_s?;
+        self.steps_since_check += 1;
+        if self.steps_since_check < WALL_CHECK_STEPS {
+            return None;
+        }
+        self.steps_since_check = 0;
+        (self.wall_start.elapsed().as_secs_f64() > limit).then_some(Interrupt::WallLimit(limit))
+    }
+}
+
+/// The run's event functions and per-step records.
+pub(super) struct Tracker<'m> {
+    model: &'m Model,
+    /// A slack that does not stop the run has been seen (its event function is then off).
+    pub(super) slack_seen: bool,
+    /// Running extremes.
+    pub(super) ext: Extremes,
+    /// The trajectory, if asked for.
+    pub(super) traj: Option<Trajectory>,
+    /// Physical state of the last evaluation through [`EventHandler::values`].
+    pub(super) yp: Vec<f64>,
+    /// Control tension at the start of the searched span [N].
+    tension_start: f64,
+    /// Outputs at the midpoint of the searched span.
+    out_mid: Outputs,
+    /// Outputs and physical state at the step end.
+    out_end: Outputs,
+    yp_end: Vec<f64>,
+    /// Internal state scratch for interpolation.
+    y_tmp: Vec<f64>,
+    dt_sample: f64,
+    next_sample: f64,
+    budget: Budget,
+    /// Why the last stop was asked for.
+    pub(super) interrupt: Option<Interrupt>,
+}
+
+impl<'m> Tracker<'m> {
+    pub(super) fn new(model: &'m Model, opts: &RunOptions) -> Self {
+        let n = model.dim();
+        let dt_sample = opts.sample_interval_s.unwrap_or(f64::INFINITY);
+        Tracker {
+            model,
+            slack_seen: false,
+            ext: Extremes::default(),
+            traj: opts.sample_interval_s.map(|_| Trajectory::new(model.nu)),
+            yp: vec![0.0; n],
+            tension_start: f64::NAN,
+            out_mid: Outputs::default(),
+            out_end: Outputs::default(),
+            yp_end: vec![0.0; n],
+            y_tmp: vec![0.0; n],
+            dt_sample,
+            next_sample: dt_sample,
+            budget: Budget {
+                cancel: opts.cancel.clone(),
+                wall_limit_s: opts.wall_limit_s,
+                wall_start: Instant::now(),
+                steps_since_check: 0,
+            },
+            interrupt: None,
+        }
+    }
+
+    /// A trajectory row at time `t` from the last evaluated physical state and `out`.
+    pub(super) fn push_row(&mut self, kind: RowKind, t: f64, out: &Outputs) {
+        if let Some(tr) = self.traj.as_mut() {
+            tr.push(kind, t, &self.yp, out);
+        }
+    }
+
+    /// Outputs (in `sys.out`) and physical state (in `self.yp`) at internal state `y`.
+    fn evaluate(&mut self, sys: &mut ScaledSystem, t: f64, y: &[f64]) {
+        sys.eval_outputs(t, y);
+        self.yp.copy_from_slice(&sys.yp);
+    }
+
+    /// State-only extremes at ¼, ½ and ¾ of the span and the tensions at its midpoint, for
+    /// the points before `t_upto` (the first event, or the span's end).
+    fn track_interior<St: Stepper<ScaledSystem<'m>> + ?Sized>(
+        &mut self,
+        sys: &ScaledSystem,
+        stepper: &St,
+        span: StepSpan,
+    ) {
+        let (a, b) = (span.t_start, span.t_end);
+        for frac in [0.25, 0.5, 0.75] {
+            let ts = a + frac * (b - a);
+            if ts >= span.t_upto {
+                break;
+            }
+            stepper.interpolate(ts, &mut self.y_tmp);
+            sys.to_physical(&self.y_tmp, &mut self.yp);
+            self.ext.track_state(self.model, &self.yp);
+            if frac == 0.5 {
+                self.ext.track_outputs(self.model, &self.out_mid);
+            }
+        }
+    }
+
+    /// A new lowest tension inside the span is located by golden-section search on the dense
+    /// output, to 10⁻³ of the span, so that a dip between the sample points is not missed. The
+    /// trigger: the parabola through the tensions at the span's start, midpoint and end has its
+    /// vertex inside the span (before `t_upto`), below those three values and below every
+    /// earlier point. That is rare (a local minimum that is also the lowest so far), so it
+    /// costs few evaluations.
+    fn refine_tension_dip<St: Stepper<ScaledSystem<'m>> + ?Sized>(
+        &mut self,
+        sys: &mut ScaledSystem,
+        stepper: &St,
+        span: StepSpan,
+    ) {
+        let (a, b) = (span.t_start, span.t_end);
+        let ta = self.tension_start;
+        let tm = self.model.control_tension(&self.out_mid);
+        let tb = self.model.control_tension(&self.out_end);
+        let h = 0.5 * (b - a);
+        let curvature = (ta - 2.0 * tm + tb) / (h * h);
+        // Not convex (or not finite): no interior minimum.
+        if curvature.is_nan() || curvature <= 0.0 {
+            return;
+        }
+        let slope = (tb - ta) / (2.0 * h);
+        let vertex = a + h - slope / curvature;
+        let lowest = tm - slope * slope / (2.0 * curvature);
+        let dip = vertex > a
+            && vertex < b.min(span.t_upto)
+            && lowest < ta.min(tm).min(tb)
+            && lowest < self.ext.min_tension_n;
+        if dip {
+            self.golden_section(sys, stepper, a, b.min(span.t_upto), 1e-3 * (b - a));
+        }
+    }
+
+    /// Golden-section search for the lowest control tension on `[lo, hi]` to width `width`;
+    /// every point it evaluates is tracked as an extreme.
+    fn golden_section<St: Stepper<ScaledSystem<'m>> + ?Sized>(
+        &mut self,
+        sys: &mut ScaledSystem,
+        stepper: &St,
+        mut lo: f64,
+        mut hi: f64,
+        width: f64,
+    ) {
+        const INV_PHI: f64 = 0.618_033_988_749_894_9;
+        let mut x1 = hi - INV_PHI * (hi - lo);
+        let mut x2 = lo + INV_PHI * (hi - lo);
+        let mut f1 = self.tension_at(sys, stepper, x1);
+        let mut f2 = self.tension_at(sys, stepper, x2);
+        while hi - lo > width {
+            if f1 < f2 {
+                hi = x2;
+                (x2, f2) = (x1, f1);
+                x1 = hi - INV_PHI * (hi - lo);
+                f1 = self.tension_at(sys, stepper, x1);
+            } else {
+                lo = x1;
+                (x1, f1) = (x2, f2);
+                x2 = lo + INV_PHI * (hi - lo);
+                f2 = self.tension_at(sys, stepper, x2);
+            }
+        }
+    }
+
+    /// Control tension at time `ts` of the stepper's dense output; tracked as an extreme.
+    fn tension_at<St: Stepper<ScaledSystem<'m>> + ?Sized>(
+        &mut self,
+        sys: &mut ScaledSystem,
+        stepper: &St,
+        ts: f64,
+    ) -> f64 {
+        stepper.interpolate(ts, &mut self.y_tmp);
+        sys.eval_outputs(ts, &self.y_tmp);
+        self.ext.track_outputs(self.model, &sys.out);
+        self.model.control_tension(&sys.out)
+    }
+
+    /// Trajectory samples up to `t_upto`.
+    fn take_samples<St: Stepper<ScaledSystem<'m>> + ?Sized>(
+        &mut self,
+        sys: &mut ScaledSystem,
+        stepper: &St,
+        t_upto: f64,
+    ) {
+        if self.traj.is_none() {
+            return;
+        }
+        while self.next_sample <= t_upto {
+            let ts = self.next_sample;
+            let mut y = std::mem::take(&mut self.y_tmp);
+            stepper.interpolate(ts, &mut y);
+            self.evaluate(sys, ts, &y);
+            self.y_tmp = y;
+            self.push_row(RowKind::Sample, ts, &sys.out);
+            self.next_sample += self.dt_sample;
+        }
+    }
+}
+
+impl<'m> EventHandler<ScaledSystem<'m>> for Tracker<'m> {
+    fn directions(&self) -> &[Direction] {
+        &Event::DIRECTIONS
+    }
+
+    /// The event functions at internal state `y`; also keeps what the per-step hook needs
+    /// from the probe points (tension at the start, outputs at the midpoint and the end).
+    fn values(&mut self, sys: &mut ScaledSystem<'m>, at: Probe, t: f64, y: &[f64], g: &mut [f64]) {
+        self.evaluate(sys, t, y);
+        event_values(
+            self.model,
+            &sys.latches,
+            &self.yp,
+            &sys.out,
+            self.slack_seen,
+            g,
+        );
+        match at {
+            Probe::Start => self.tension_start = self.model.control_tension(&sys.out),
+            Probe::StepMid => self.out_mid = sys.out,
+            Probe::StepEnd => {
+                self.out_end = sys.out;
+                self.yp_end.copy_from_slice(&self.yp);
+            }
+            Probe::Search => {}
+        }
+    }
+
+    fn before_step(&mut self) -> ControlFlow<()> {
+        self.interrupt = self.budget.check();
+        match self.interrupt {
+            Some(_) => ControlFlow::Break(()),
+            None => ControlFlow::Continue(()),
+        }
+    }
+
+    /// Extremes inside the span (a refined tension dip, then the interior points), the
+    /// trajectory samples up to the first event, and the extremes at the step end when no
+    /// event came first.
+    fn after_step<St: Stepper<ScaledSystem<'m>> + ?Sized>(
+        &mut self,
+        sys: &mut ScaledSystem<'m>,
+        stepper: &St,
+        span: StepSpan,
+    ) {
+        self.refine_tension_dip(sys, stepper, span);
+        self.track_interior(sys, stepper, span);
+        self.take_samples(sys, stepper, span.t_upto);
+        if !span.event {
+            self.ext.track(self.model, &self.yp_end, &self.out_end);
+        }
+    }
+}
