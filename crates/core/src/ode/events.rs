@@ -500,17 +500,22 @@ mod tests {
         }
     }
 
+    /// x = cos t from t = 0 on Dopri5 (tolerance 1e-9), one falling event on x, a recorder.
+    fn recorded_oscillator() -> (HarmonicOscillator, Dopri5, EventLocator, Recorder) {
+        let mut sys = HarmonicOscillator::new(1.0);
+        let mut st = Dopri5::new(2, StepperOptions::with_tol(1e-9, 1e-9));
+        let y0 = sys.y0();
+        st.reset(&mut sys, 0.0, &y0);
+        let loc = EventLocator::new(2, 1);
+        (sys, st, loc, Recorder::new(vec![Direction::Falling]))
+    }
+
     /// The hook sees every accepted step once, in order and without gaps, up to the event
     /// (x = cos t falls through 0 at π/2, exact); each step is probed at its start, midpoint
     /// and end, in that order, before any root-finder iterate.
     #[test]
     fn hook_sees_every_step_and_the_probes_come_in_order() {
-        let mut sys = HarmonicOscillator::new(1.0);
-        let mut st = Dopri5::new(2, StepperOptions::with_tol(1e-9, 1e-9));
-        let y0 = sys.y0();
-        st.reset(&mut sys, 0.0, &y0);
-        let mut loc = EventLocator::new(2, 1);
-        let mut h = Recorder::new(vec![Direction::Falling]);
+        let (mut sys, mut st, mut loc, mut h) = recorded_oscillator();
         let r = loc
             .solve_until(&mut st, &mut sys, 10.0, 1e-12, &mut h)
             .unwrap();
@@ -546,12 +551,7 @@ mod tests {
 
     #[test]
     fn before_step_break_interrupts_without_stepping() {
-        let mut sys = HarmonicOscillator::new(1.0);
-        let mut st = Dopri5::new(2, StepperOptions::with_tol(1e-9, 1e-9));
-        let y0 = sys.y0();
-        st.reset(&mut sys, 0.0, &y0);
-        let mut loc = EventLocator::new(2, 1);
-        let mut h = Recorder::new(vec![Direction::Falling]);
+        let (mut sys, mut st, mut loc, mut h) = recorded_oscillator();
         h.stop_after_steps = 3;
         let r = loc
             .solve_until(&mut st, &mut sys, 10.0, 1e-12, &mut h)

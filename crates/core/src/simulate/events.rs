@@ -174,3 +174,25 @@ pub(super) fn event_values(
         },
     );
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The locator's slot k holds `Event::ALL[k]`: the list, the discriminants and
+    /// `from_index` agree, and every event is listed once.
+    #[test]
+    fn event_slots_match_the_enum() {
+        for (k, e) in Event::ALL.iter().enumerate() {
+            assert_eq!(e.index(), k, "{e:?}");
+            assert_eq!(Event::from_index(k), *e);
+            assert_eq!(Event::DIRECTIONS[k], e.direction());
+        }
+        // Only the tether end counts a start on its zero (a run may begin fully deployed).
+        let leaving: Vec<_> = Event::ALL
+            .into_iter()
+            .filter(|e| e.direction() == Direction::FallingOrLeavingZero)
+            .collect();
+        assert_eq!(leaving, [Event::TetherEnd]);
+    }
+}

@@ -6,6 +6,7 @@
 
 use crate::model::{Latches, Model, Outputs};
 use crate::ode::{OdeSystem, SplitSystem};
+use crate::state::StateLayout;
 
 /// The model as an ODE system in scaled variables (so one absolute tolerance fits all
 /// components): physical = scale ⊙ internal; angle rates are scaled by ω.
@@ -42,8 +43,8 @@ struct CacheSlot {
     valid: bool,
 }
 
-/// Largest state dimension (2·MAX_MODES + 9).
-const CACHE_DIM: usize = 2 * crate::params::MAX_MODES + 9;
+/// Largest state dimension (that of `MAX_MODES` modes).
+const CACHE_DIM: usize = StateLayout::new(crate::params::MAX_MODES).dim();
 
 impl<'a> ScaledSystem<'a> {
     /// Wraps a model.
