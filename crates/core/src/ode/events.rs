@@ -584,7 +584,11 @@ mod tests {
         }
         let (e, mut sys) = (0.5, FreeFall::new(9.81, 100.0));
         let t1 = sys.impact_time();
-        let mut st = Dop853::new(2, StepperOptions::with_tol(1e-10, 1e-10));
+        // First steps of 20 s (the solution is quadratic, so they are accepted): the step
+        // after the bounce holds both the apex and the next impact.
+        let mut opts = StepperOptions::with_tol(1e-10, 1e-10);
+        opts.h_init = Some(20.0);
+        let mut st = Dop853::new(2, opts);
         let y0 = sys.y0();
         st.reset(&mut sys, 0.0, &y0);
         let mut loc = EventLocator::new(2, 2);
@@ -607,6 +611,7 @@ mod tests {
         st.reset(&mut sys, t, &y);
         loc.restart(&mut sys, &mut ball, t, &y);
         let (k, t_apex) = solve(&mut loc, &mut st, &mut sys, &mut ball);
+        let steps_at_apex = Stepper::<FreeFall>::stats(&st).steps;
         assert!(
             k == 1 && (t_apex - (t1 + e * t1)).abs() < 1e-8,
             "apex {k} {t_apex}"
@@ -616,5 +621,7 @@ mod tests {
             k == 0 && (t2 - (t1 + 2.0 * e * t1)).abs() < 1e-8,
             "impact {k} {t2}"
         );
+        // The next impact was found by continuing in the step of the apex.
+        assert_eq!(Stepper::<FreeFall>::stats(&st).steps, steps_at_apex);
     }
 }

@@ -399,3 +399,46 @@ impl<'m> Driver<'m> {
         s.min_satellite_altitude_m = Extremes::finite_or_nan(x.min_satellite_altitude_m);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::{simulate, RunOptions, WALL_CHECK_STEPS};
+    use crate::params::Params;
+    use crate::Outcome;
+    use std::sync::atomic::AtomicBool;
+    use std::sync::Arc;
+
+    /// A run whose cancellation flag is already set stops before its first step, as `failed`
+    /// saying so, with the start and end rows of its trajectory.
+    #[test]
+    fn cancelled_before_the_first_step() {
+        let opts = RunOptions {
+            cancel: Some(Arc::new(AtomicBool::new(true))),
+            sample_interval_s: Some(100.0),
+            ..RunOptions::default()
+        };
+        let (s, tr) = simulate(&Params::paper_thrust(), &opts).expect("valid preset");
+        assert_eq!(s.outcome, Outcome::Failed);
+        assert_eq!(s.error.as_deref(), Some("cancelled at t = 0 s"));
+        assert_eq!((s.steps, s.end_time_s), (0, 0.0));
+        assert_eq!(tr.expect("asked for").len(), 2);
+    }
+
+    /// A zero wall-clock budget is found used up at the first read of the clock, which comes
+    /// before step number `WALL_CHECK_STEPS`: the run ends as `timeout` after one step fewer.
+    #[test]
+    fn wall_clock_budget_is_read_every_wall_check_steps() {
+        let opts = RunOptions {
+            wall_limit_s: Some(0.0),
+            ..RunOptions::default()
+        };
+        let (s, _) = simulate(&Params::paper_thrust(), &opts).expect("valid preset");
+        assert_eq!(s.outcome, Outcome::Timeout);
+        assert_eq!(s.steps, u64::from(WALL_CHECK_STEPS) - 1);
+        let msg = s.error.expect("error text");
+        assert!(
+            msg.starts_with("wall-clock limit of 0 s reached at t = "),
+            "{msg}"
+        );
+    }
+}
