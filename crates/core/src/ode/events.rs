@@ -330,6 +330,13 @@ impl EventLocator {
         St: Stepper<S> + ?Sized,
         H: EventHandler<S> + ?Sized,
     {
+        // Most steps have no crossing at all: one pass over the values says so cheaply.
+        let any = (handler.directions().iter())
+            .zip(self.g_start.iter().zip(&self.g_mid).zip(&self.g_end))
+            .any(|(d, ((&g0, &g1), &g2))| d.crossed(g0, g1) || d.crossed(g1, g2));
+        if !any {
+            return None;
+        }
         let mut first: Option<(usize, f64)> = None;
         for k in 0..self.n_events {
             let dir = handler.directions()[k];
