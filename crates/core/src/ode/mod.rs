@@ -24,6 +24,7 @@
 // Index loops mirror the published formulas in these numeric kernels.
 #![allow(clippy::needless_range_loop)]
 
+pub mod adams;
 pub mod adaptive;
 pub mod ark;
 pub mod dop853;
@@ -209,6 +210,10 @@ pub enum Method {
     /// 5 evaluations of `N` per step.
     #[serde(rename = "exprk43")]
     ExpRk43,
+    /// Shampine–Gordon variable-step, variable-order Adams–Bashforth–Moulton PECE, orders
+    /// 1–12 ([`adams::Adams`]), restarting at order 1 after each reset. 2 RHS evaluations per
+    /// step.
+    Adams,
 }
 
 /// Any of the steppers, chosen at run time from a [`Method`]. Implements [`Stepper`] for
@@ -225,6 +230,8 @@ pub enum AnyStepper {
     Ark436(Ark436),
     /// See [`ExpRk43`].
     ExpRk43(ExpRk43),
+    /// See [`adams::Adams`].
+    Adams(adams::Adams),
 }
 
 impl AnyStepper {
@@ -235,6 +242,7 @@ impl AnyStepper {
             Method::Dop853 => AnyStepper::Dop853(Dop853::new(dim, opts)),
             Method::Ark436 => AnyStepper::Ark436(Ark436::new(dim, opts)),
             Method::ExpRk43 => AnyStepper::ExpRk43(ExpRk43::new(dim, opts)),
+            Method::Adams => AnyStepper::Adams(adams::Adams::new(dim, opts)),
         }
     }
 }
@@ -246,6 +254,7 @@ macro_rules! any_dispatch {
             AnyStepper::Dop853($s) => $e,
             AnyStepper::Ark436($s) => $e,
             AnyStepper::ExpRk43($s) => $e,
+            AnyStepper::Adams($s) => $e,
         }
     };
 }

@@ -4,12 +4,19 @@
 //! file (the commit point), then drops the journal and the lease. On a stop it journals every
 //! finished row and gives its leases up, so the next worker continues at once.
 //!
-//! Every row is kept as a one-row Arrow batch from the moment it arrives (whether computed now or
-//! recovered from a journal), and a part is the concatenation of its rows in case-id order: the
-//! same bytes whichever way each row came.
+//! For a study with a stop rule the writer also owns the run's [`Boundaries`]: after each part
+//! it publishes and on every tick it decides at the boundaries now complete on disk (or reads
+//! another worker's decision); once stopped it lowers the claimer's last part, drops its open
+//! parts beyond it (journal, lease), publishes none of them, and removes finished ones.
+//!
+//! A row computed by this run is held as its plain [`CaseRow`] until its part is journaled or
+//! published (a one-row Arrow batch costs about 10 kB of buffers, a `CaseRow` well under one, so
+//! an open part of 1024 cases holds about 1 MB, not 10); a row recovered from a journal stays the
+//! one-row batch it was read as. A part is the concatenation of its rows in case-id order (runs of
+//! held rows built as one batch): the same bytes whichever way each row came.
 
 use super::claim::Claimed;
-use super::dataset;
+use super::dataset::{self, CaseRow};
 use super::exec::CaseResult;
 use super::integrity;
 use super::journal::Journal;
@@ -17,10 +24,11 @@ use super::layout::{publish, Layout};
 use super::lease;
 use super::progress::Progress;
 use super::spec::Study;
+use super::stop::{discard_beyond, Boundaries};
 use anyhow::{Context, Result};
 use arrow_array::RecordBatch;
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{mpsc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -37,8 +45,41 @@ pub enum Msg {
     Case(Box<CaseResult>),
 }
 
+/// One finished row of an open part.
+enum Held {
+    /// Computed by this run.
+    Row(Box<CaseRow>),
+    /// Recovered from the part's journal.
+    Batch(RecordBatch),
+}
+
+/// The rows `held` (in the order given) as record batches: each run of computed rows as one
+/// batch, each recovered row as itself.
+fn held_batches<'h>(
+    study: &Study,
+    held: impl Iterator<Item = &'h Held>,
+) -> Result<Vec<RecordBatch>> {
+    let mut out = Vec::new();
+    let mut run: Vec<CaseRow> = Vec::new();
+    for h in held {
+        match h {
+            Held::Row(r) => run.push((**r).clone()),
+            Held::Batch(b) => {
+                if !run.is_empty() {
+                    out.push(dataset::cases_batch(study, &std::mem::take(&mut run))?);
+                }
+                out.push(b.clone());
+            }
+        }
+    }
+    if !run.is_empty() {
+        out.push(dataset::cases_batch(study, &run)?);
+    }
+    Ok(out)
+}
+
 struct OpenPart {
-    rows: BTreeMap<u64, RecordBatch>,
+    rows: BTreeMap<u64, Held>,
     trajs: BTreeMap<u64, RecordBatch>,
     unjournaled: Vec<u64>,
     journal: Option<Journal>,
@@ -52,6 +93,10 @@ pub struct Writer<'a> {
     progress: &'a Mutex<Progress>,
     open: BTreeMap<u64, OpenPart>,
     last_beat: Instant,
+    /// The part boundaries (studies with a stop rule).
+    pub boundaries: Option<Boundaries<'a>>,
+    /// The last part of the study: lowered here on a stop, read by the claimer.
+    last_part: &'a AtomicU64,
     /// Parts published by this run.
     pub parts_written: u64,
     /// Cases computed by this run.
@@ -59,14 +104,22 @@ pub struct Writer<'a> {
 }
 
 impl<'a> Writer<'a> {
-    /// A writer into `layout`.
-    pub fn new(layout: &'a Layout, study: &'a Study, progress: &'a Mutex<Progress>) -> Self {
+    /// A writer into `layout`, deciding at `boundaries` and lowering `last_part` on a stop.
+    pub fn new(
+        layout: &'a Layout,
+        study: &'a Study,
+        progress: &'a Mutex<Progress>,
+        boundaries: Option<Boundaries<'a>>,
+        last_part: &'a AtomicU64,
+    ) -> Self {
         Writer {
             layout,
             study,
             progress,
             open: BTreeMap::new(),
             last_beat: Instant::now(),
+            boundaries,
+            last_part,
             parts_written: 0,
             cases_run: 0,
         }
@@ -97,6 +150,7 @@ impl<'a> Writer<'a> {
                 last_tick = Instant::now();
                 self.flush(false)?;
                 self.beat();
+                self.check_stop()?;
             }
         }
     }
@@ -107,13 +161,22 @@ impl<'a> Writer<'a> {
             p.recovered(n);
         }
         let part = OpenPart {
-            rows: c.recovered.rows.into_iter().collect(),
+            rows: c
+                .recovered
+                .rows
+                .into_iter()
+                .map(|(id, b)| (id, Held::Batch(b)))
+                .collect(),
             trajs: c.recovered.trajs.into_iter().collect(),
             unjournaled: Vec::new(),
             journal: None,
             opened: Instant::now(),
         };
         self.open.insert(c.part, part);
+        if c.part > self.last_part.load(Ordering::SeqCst) {
+            self.drop_part(c.part); // claimed in the instant of a stop
+            return Ok(());
+        }
         self.close_if_full(c.part)
     }
 
@@ -124,7 +187,6 @@ impl<'a> Writer<'a> {
         }
         let id = r.row.case_id;
         let part = id / self.study.cases_per_part();
-        let row = dataset::cases_batch(self.study, std::slice::from_ref(&r.row))?;
         let traj = match r.traj {
             Some(t) => dataset::trajectory_batch(self.study, &[(id, t)])?,
             None => None,
@@ -132,7 +194,7 @@ impl<'a> Writer<'a> {
         let Some(open) = self.open.get_mut(&part) else {
             return Ok(()); // a part given up (stop); its row is dropped
         };
-        open.rows.insert(id, row);
+        open.rows.insert(id, Held::Row(Box::new(r.row)));
         if let Some(t) = traj {
             open.trajs.insert(id, t);
         }
@@ -149,18 +211,56 @@ impl<'a> Writer<'a> {
         if !full {
             return Ok(());
         }
+        if part > self.last_part.load(Ordering::SeqCst) {
+            self.drop_part(part);
+            return Ok(());
+        }
         if let Some(open) = self.open.remove(&part) {
             self.publish_part(part, open)?;
             self.parts_written += 1;
         }
+        self.check_stop()
+    }
+
+    /// Decides at the boundaries now complete on disk; on the first sight of a stop, drops the
+    /// open parts beyond it and removes finished ones.
+    fn check_stop(&mut self) -> Result<()> {
+        let Some(b) = self.boundaries.as_mut() else {
+            return Ok(());
+        };
+        let known = b.last_part();
+        let Some(last) = b.advance()?.map(|r| r.last_part) else {
+            return Ok(());
+        };
+        if known.is_some() {
+            return Ok(());
+        }
+        self.last_part.store(last, Ordering::SeqCst);
+        let beyond: Vec<u64> = self.open.range(last + 1..).map(|(p, _)| *p).collect();
+        for part in beyond {
+            self.drop_part(part);
+        }
+        discard_beyond(self.layout, last);
         Ok(())
+    }
+
+    /// Gives an open part up for good (the study stopped before it): its rows, journal and lease.
+    fn drop_part(&mut self, part: u64) {
+        if let Some(open) = self.open.remove(&part) {
+            drop(open.journal);
+        }
+        if lease::held(self.layout, part) {
+            let _ = std::fs::remove_file(self.layout.journal(part));
+        }
+        lease::release(self.layout, part);
     }
 
     fn publish_part(&self, part: u64, open: OpenPart) -> Result<()> {
         let r = self.study.part_range(part);
         let what = format!("part {part} (case ids {}..{})", r.start, r.end);
         let schema = dataset::cases_schema(self.study);
-        let batch = arrow_select::concat::concat_batches(&schema, open.rows.values())
+        let batch = held_batches(self.study, open.rows.values())
+            .and_then(|b| Ok(arrow_select::concat::concat_batches(&schema, &b)?))
             .with_context(|| format!("{what}: cannot assemble"))?;
         let meta = dataset::provenance(self.study, part);
         let cases = dataset::parquet_bytes(&batch, &meta)?;
@@ -200,10 +300,8 @@ impl<'a> Writer<'a> {
                 continue;
             }
             let ids = std::mem::take(&mut open.unjournaled);
-            let rows = arrow_select::concat::concat_batches(
-                &schema,
-                ids.iter().filter_map(|i| open.rows.get(i)),
-            )?;
+            let held = held_batches(self.study, ids.iter().filter_map(|i| open.rows.get(i)))?;
+            let rows = arrow_select::concat::concat_batches(&schema, &held)?;
             let trajs: Vec<&RecordBatch> = ids.iter().filter_map(|i| open.trajs.get(i)).collect();
             let traj = match trajs.first() {
                 Some(f) => Some(arrow_select::concat::concat_batches(
