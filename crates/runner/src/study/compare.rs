@@ -17,8 +17,8 @@
 //! rejects at the family-wise level `distribution_alpha` (Holm over every output). Exit code 0:
 //! no regression, 1: regression, 2: bad input.
 
+use super::frame::{population, values_where, Frame, Provenance, COMPLETED};
 use super::summarize::{proportion, Proportion};
-use super::table::{population, values_where, Provenance, Table, COMPLETED};
 use crate::InputError;
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
@@ -251,9 +251,9 @@ fn provenance_diff(a: &Provenance, b: &Provenance) -> Vec<FieldDiff> {
 }
 
 /// Row-by-row comparison by case id.
-pub fn row_diff(a: &Table, b: &Table) -> RowDiff {
-    let ids = |t: &Table| -> BTreeMap<u64, usize> {
-        t.column("case_id")
+pub fn row_diff(a: &Frame, b: &Frame) -> RowDiff {
+    let ids = |t: &Frame| -> BTreeMap<u64, usize> {
+        t.get("case_id")
             .unwrap_or(&[])
             .iter()
             .enumerate()
@@ -264,11 +264,11 @@ pub fn row_diff(a: &Table, b: &Table) -> RowDiff {
     let mut columns: Vec<String> = Vec::new();
     let mut cases = std::collections::BTreeSet::new();
     for name in a
-        .names
+        .names()
         .iter()
-        .chain(b.names.iter().filter(|n| !a.names.contains(n)))
+        .chain(b.names().iter().filter(|n| !a.names().contains(n)))
     {
-        let (ca, cb) = (a.column(name), b.column(name));
+        let (ca, cb) = (a.get(name), b.get(name));
         let mut differs = false;
         for (id, &ra) in &ia {
             let Some(&rb) = ib.get(id) else { continue };
@@ -301,7 +301,7 @@ fn count_in(outcomes: &[String], name: &str) -> u64 {
     }
 }
 
-fn proportion_changes(a: &Table, b: &Table, tol: &Tolerances) -> Result<Vec<ProportionChange>> {
+fn proportion_changes(a: &Frame, b: &Frame, tol: &Tolerances) -> Result<Vec<ProportionChange>> {
     let (oa, ob) = (a.outcome_of_rows(), b.outcome_of_rows());
     let (na, nb) = (oa.len() as u64, ob.len() as u64);
     let mut names = super::summarize::outcomes_of(&[a, b]);
@@ -407,7 +407,7 @@ fn output_change(name: &str, x: &[f64], y: &[f64], tol: &Tolerances) -> OutputCh
     }
 }
 
-fn output_changes(a: &Table, b: &Table, tol: &Tolerances) -> Vec<OutputChange> {
+fn output_changes(a: &Frame, b: &Frame, tol: &Tolerances) -> Vec<OutputChange> {
     let all = super::summarize::outcomes_of(&[a, b]);
     let names: Vec<String> = a
         .outputs()
@@ -445,7 +445,7 @@ fn output_changes(a: &Table, b: &Table, tol: &Tolerances) -> Vec<OutputChange> {
 }
 
 /// Compares two loaded runs.
-pub fn compare_tables(a: &Table, b: &Table, tol: &Tolerances) -> Result<Comparison> {
+pub fn compare_tables(a: &Frame, b: &Frame, tol: &Tolerances) -> Result<Comparison> {
     let (pa, pb) = (&a.provenance, &b.provenance);
     let same = pa.spec_sha256 == pb.spec_sha256 && pa.seed == pb.seed && !pa.spec_sha256.is_empty();
     let rows = same.then(|| row_diff(a, b));
@@ -656,7 +656,7 @@ pub fn tolerances_of(a: &CompareArgs) -> Result<Tolerances> {
         t.proportion = [("default".to_string(), v)].into_iter().collect();
     }
     if let Some(v) = a.max_mean_shift {
-        for k in super::table::HEADLINE_OUTPUTS {
+        for k in super::frame::HEADLINE_OUTPUTS {
             t.mean.insert(k.to_string(), v);
         }
     }
@@ -668,8 +668,8 @@ pub fn tolerances_of(a: &CompareArgs) -> Result<Tolerances> {
 }
 
 /// Loads a run for comparison; an unreadable dataset is bad input.
-pub fn load(dir: &Path) -> Result<Table> {
-    Table::load(dir).map_err(|e| InputError(format!("{e:#}")).into())
+pub fn load(dir: &Path) -> Result<Frame> {
+    Frame::load(dir).map_err(|e| InputError(format!("{e:#}")).into())
 }
 
 /// `tether study compare`: prints the comparison; returns whether it found a regression.

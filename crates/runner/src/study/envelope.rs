@@ -14,6 +14,7 @@
 
 use super::expr::parse_event;
 use super::frame::{labelled, Frame};
+use super::intervals::{self, Blocks};
 use super::plot::{self, Heat, Mark};
 use super::rank::sig;
 use crate::InputError;
@@ -177,8 +178,8 @@ pub struct Envelope {
     pub notes: Vec<String>,
 }
 
-/// Computes the envelope.
-pub fn envelope(f: &Frame, a: &EnvelopeArgs) -> Result<Envelope> {
+/// The number of bins per axis after checking the confidence level and the bin count.
+fn bins_of(a: &EnvelopeArgs) -> Result<usize> {
     if !(a.confidence > 0.0 && a.confidence < 1.0) {
         return Err(InputError(format!(
             "--confidence {}: expected a level in (0, 1)",
@@ -190,17 +191,36 @@ pub fn envelope(f: &Frame, a: &EnvelopeArgs) -> Result<Envelope> {
     if !(1..=200).contains(&bins) {
         return Err(InputError(format!("--bins {bins}: expected 1 to 200")).into());
     }
+    Ok(bins)
+}
+
+/// The per-row columns an envelope is computed from.
+struct Columns {
+    event: Vec<bool>,
+    xs: Vec<Option<f64>>,
+    ys: Option<Vec<Option<f64>>>,
+    means: Option<Vec<Option<f64>>>,
+    blocks: Option<Blocks>,
+}
+
+/// Computes the envelope.
+pub fn envelope(f: &Frame, a: &EnvelopeArgs) -> Result<Envelope> {
+    let bins = bins_of(a)?;
     let mut notes = Vec::new();
     let event = parse_event(&a.event)?.mask(f, &mut notes)?;
     let keep = match &a.filter {
         Some(t) => parse_event(t)?.mask(f, &mut notes)?,
         None => vec![true; f.rows()],
     };
-    let xs = f.numeric(&a.x)?;
-    let ys = a.y.as_deref().map(|y| f.numeric(y)).transpose()?;
-    let means = a.mean.as_deref().map(|m| f.numeric(m)).transpose()?;
+    let c = Columns {
+        event,
+        xs: f.numeric(&a.x)?,
+        ys: a.y.as_deref().map(|y| f.numeric(y)).transpose()?,
+        means: a.mean.as_deref().map(|m| f.numeric(m)).transpose()?,
+        blocks: Blocks::of(f)?,
+    };
     let rows: Vec<usize> = (0..f.rows())
-        .filter(|&i| keep[i] && xs[i].is_some() && ys.as_ref().is_none_or(|y| y[i].is_some()))
+        .filter(|&i| keep[i] && c.xs[i].is_some() && c.ys.as_ref().is_none_or(|y| y[i].is_some()))
         .collect();
     if rows.is_empty() {
         return Err(
@@ -208,53 +228,22 @@ pub fn envelope(f: &Frame, a: &EnvelopeArgs) -> Result<Envelope> {
         );
     }
     let col = |k: &str| f.resolve(k).unwrap_or_else(|| k.to_string());
-    let x_vals: Vec<f64> = rows.iter().filter_map(|&i| xs[i]).collect();
+    let x_vals: Vec<f64> = rows.iter().filter_map(|&i| c.xs[i]).collect();
     let x = Axis::build(col(&a.x), &x_vals, bins);
-    let y = match (&a.y, &ys) {
+    let y = match (&a.y, &c.ys) {
         (Some(k), Some(yv)) => {
             let v: Vec<f64> = rows.iter().filter_map(|&i| yv[i]).collect();
             Some(Axis::build(col(k), &v, bins))
         }
         _ => None,
     };
-    let ny = y.as_ref().map_or(1, Axis::len);
-    let mut members: Vec<Vec<usize>> = vec![Vec::new(); x.len() * ny];
-    for &i in &rows {
-        let ix = x.bin(xs[i].unwrap_or(f64::NAN));
-        let iy = match (&y, &ys) {
-            (Some(ax), Some(yv)) => ax.bin(yv[i].unwrap_or(f64::NAN)),
-            _ => Some(0),
-        };
-        if let (Some(ix), Some(iy)) = (ix, iy) {
-            members[iy * x.len() + ix].push(i);
-        }
-    }
-    let mut out = Vec::new();
-    for (j, m) in members.iter().enumerate() {
-        let (ix, iy) = (j % x.len(), j / x.len());
-        let k = m.iter().filter(|&&i| event[i]).count() as u64;
-        let n = m.len() as u64;
-        let vals: Vec<f64> = means
-            .as_ref()
-            .map(|mv| m.iter().filter_map(|&i| mv[i]).collect())
-            .unwrap_or_default();
-        out.push(Bin {
-            ix,
-            iy,
-            x: x.label(ix),
-            y: y.as_ref().map(|a| a.label(iy)),
-            n,
-            events: k,
-            probability: (n > 0)
-                .then(|| proportions::wilson(k, n, a.confidence))
-                .transpose()?,
-            mean: (vals.len() >= 2)
-                .then(|| means::student_t(&vals, a.confidence))
-                .transpose()?,
-        });
-    }
+    let out = members(&rows, &c, &x, y.as_ref())
+        .iter()
+        .enumerate()
+        .map(|(j, m)| bin_stats(j, m, &c, &x, y.as_ref(), a.confidence))
+        .collect::<Result<Vec<_>>>()?;
     if let Some(s) = &f.study {
-        notes.push(design_note(s.design().as_str()));
+        notes.push(design_note(s.design().as_str(), c.blocks.as_ref()));
     }
     Ok(Envelope {
         event: a.event.clone(),
@@ -268,7 +257,67 @@ pub fn envelope(f: &Frame, a: &EnvelopeArgs) -> Result<Envelope> {
     })
 }
 
-fn design_note(design: &str) -> String {
+/// The rows of each bin (row-major by y).
+fn members(rows: &[usize], c: &Columns, x: &Axis, y: Option<&Axis>) -> Vec<Vec<usize>> {
+    let ny = y.map_or(1, Axis::len);
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); x.len() * ny];
+    for &i in rows {
+        let ix = x.bin(c.xs[i].unwrap_or(f64::NAN));
+        let iy = match (y, &c.ys) {
+            (Some(ax), Some(yv)) => ax.bin(yv[i].unwrap_or(f64::NAN)),
+            _ => Some(0),
+        };
+        if let (Some(ix), Some(iy)) = (ix, iy) {
+            members[iy * x.len() + ix].push(i);
+        }
+    }
+    members
+}
+
+/// Bin `j` with rows `m`: counts, P(event) and the conditional mean, design-aware.
+fn bin_stats(
+    j: usize,
+    m: &[usize],
+    c: &Columns,
+    x: &Axis,
+    y: Option<&Axis>,
+    confidence: f64,
+) -> Result<Bin> {
+    let (ix, iy) = (j % x.len(), j / x.len());
+    let k = m.iter().filter(|&&i| c.event[i]).count() as u64;
+    let n = m.len() as u64;
+    let vals: Vec<f64> = c
+        .means
+        .as_ref()
+        .map(|mv| m.iter().filter_map(|&i| mv[i]).collect())
+        .unwrap_or_default();
+    Ok(Bin {
+        ix,
+        iy,
+        x: x.label(ix),
+        y: y.map(|a| a.label(iy)),
+        n,
+        events: k,
+        probability: match &c.blocks {
+            Some(b) => intervals::proportion(m, |i| c.event[i], Some(b), confidence)?,
+            None => (n > 0)
+                .then(|| proportions::wilson(k, n, confidence))
+                .transpose()?,
+        },
+        mean: match (&c.blocks, &c.means) {
+            (Some(b), Some(mv)) => b.interval(m, |i| mv[i], confidence)?,
+            _ => (vals.len() >= 2)
+                .then(|| means::student_t(&vals, confidence))
+                .transpose()?,
+        },
+    })
+}
+
+/// What the intervals mean for the design (RQMC: [`intervals::design_note`]).
+fn design_note(design: &str, blocks: Option<&Blocks>) -> String {
+    if let Some(note) = blocks.and_then(|b| intervals::design_note(design, Some(b))) {
+        return note;
+    }
     match design {
         "sobol" => "Sobol' design: the rows of a bin are not independent trials; over a uniform box P is the failing fraction of the bin's area and the Wilson interval is a rough (typically conservative) guide".into(),
         "latin_hypercube" => "Latin hypercube design: Wilson intervals treat rows as independent, which is conservative for stratified samples".into(),

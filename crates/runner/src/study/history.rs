@@ -16,9 +16,9 @@
 use super::compare::{self, Tolerances};
 use super::dataset;
 use super::exec::utc;
+use super::frame::{Frame, HEADLINE_OUTPUTS};
 use super::html;
 use super::summarize::{self, Proportion};
-use super::table::{Table, HEADLINE_OUTPUTS};
 use crate::InputError;
 use anyhow::{Context, Result};
 use arrow_array::{ArrayRef, Float64Array, RecordBatch, StringArray, UInt64Array};
@@ -94,9 +94,9 @@ type HistoryRow = (
 );
 
 /// The history row of a run: text columns and real columns.
-fn history_row(t: &Table, run: &str, baseline: Option<&str>, verdict: &str) -> Result<HistoryRow> {
+fn history_row(t: &Frame, run: &str, baseline: Option<&str>, verdict: &str) -> Result<HistoryRow> {
     let p = &t.provenance;
-    let rows: Vec<usize> = (0..t.len()).collect();
+    let rows: Vec<usize> = (0..t.rows()).collect();
     let headline: Vec<String> = HEADLINE_OUTPUTS
         .iter()
         .map(|s| s.to_string())
@@ -133,7 +133,7 @@ fn history_row(t: &Table, run: &str, baseline: Option<&str>, verdict: &str) -> R
             reals.push((format!("{c}_p{}", (p * 100.0).round()), q(i)));
         }
     }
-    Ok((text, reals, t.len() as u64))
+    Ok((text, reals, t.rows() as u64))
 }
 
 /// Appends one row to `DIR/history.parquet` (rewritten and renamed into place).
@@ -197,7 +197,7 @@ fn append_history(history: &Path, row: HistoryRow) -> Result<()> {
 /// After a run into `run_dir` under `history`: compare with the previous run, write the
 /// comparison and the report, append the history row. Returns true on a regression.
 pub fn record(history: &Path, run_dir: &Path, quiet: bool) -> Result<bool> {
-    let cand = Table::load(run_dir)?;
+    let cand = Frame::load(run_dir)?;
     let tol_path = history.join(TOLERANCES_FILE);
     let tol = if tol_path.exists() {
         Tolerances::from_file(&tol_path)?

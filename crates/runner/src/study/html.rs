@@ -18,8 +18,8 @@
 
 use super::compare::Comparison;
 use super::figures::{self, Bar, Running, Scatter, Series, Versus};
+use super::frame::{Frame, COMPLETED, HEADLINE_OUTPUTS};
 use super::summarize::{self, GroupSummary, CONFIDENCE};
-use super::table::{Table, COMPLETED, HEADLINE_OUTPUTS};
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -74,7 +74,7 @@ fn esc(s: &str) -> String {
 }
 
 /// Values of `column` per outcome (outcomes without values left out), in plotted units.
-fn split_by_outcome(t: &Table, column: &str, outcomes: &[String], scale: f64) -> Vec<Series> {
+fn split_by_outcome(t: &Frame, column: &str, outcomes: &[String], scale: f64) -> Vec<Series> {
     let o = t.outcome_of_rows();
     let col = t.reals(column);
     outcomes
@@ -108,7 +108,7 @@ const DIST_SIZE: (u32, u32) = (1100, 420);
 const THUMB_SIZE: (u32, u32) = (640, 280);
 
 /// Outcome bars and the distribution figures; returns their HTML.
-fn outcome_figures(t: &Table, g: &GroupSummary, out: &Path, outcomes: &[String]) -> Result<String> {
+fn outcome_figures(t: &Frame, g: &GroupSummary, out: &Path, outcomes: &[String]) -> Result<String> {
     let bars: Vec<Bar> = outcomes
         .iter()
         .filter_map(|o| g.probabilities.get(o).map(|p| (o, p)))
@@ -148,7 +148,7 @@ fn outcome_figures(t: &Table, g: &GroupSummary, out: &Path, outcomes: &[String])
 }
 
 /// The convergence figure: running P(not completed) and running mean impulse.
-fn running_figure(t: &Table, out: &Path) -> Result<String> {
+fn running_figure(t: &Frame, out: &Path) -> Result<String> {
     let not_completed: Vec<bool> = t.outcome_of_rows().iter().map(|o| o != COMPLETED).collect();
     let p = tether_stats::running::running_proportion(&not_completed, CONFIDENCE)?;
     let impulse: Vec<f64> = t
@@ -195,7 +195,7 @@ struct Pair {
 }
 
 /// Spearman ρ of every sampled input with every output, over the cases where both exist.
-fn correlations(t: &Table) -> Vec<Pair> {
+fn correlations(t: &Frame) -> Vec<Pair> {
     let mut out = Vec::new();
     for input in t.sampled_inputs() {
         let x = t.reals(&input);
@@ -219,7 +219,7 @@ fn correlations(t: &Table) -> Vec<Pair> {
 }
 
 /// The rank-correlation table and the scatters of the strongest pairs.
-fn sensitivity_section(t: &Table, out: &Path, outcomes: &[String]) -> Result<String> {
+fn sensitivity_section(t: &Frame, out: &Path, outcomes: &[String]) -> Result<String> {
     let pairs = correlations(t);
     if pairs.is_empty() {
         return Ok(
@@ -271,7 +271,7 @@ fn sensitivity_section(t: &Table, out: &Path, outcomes: &[String]) -> Result<Str
         .map(|p| {
             let ((xl, xs), (yl, ys)) = (axis(&p.input), axis(&p.output));
             let (x, y) = (t.reals(&p.input), t.reals(&p.output));
-            let points = (0..t.len())
+            let points = (0..t.rows())
                 .filter_map(|r| Some((x[r]? * xs, y[r]? * ys, idx(&o[r]))))
                 .collect();
             Scatter {
@@ -316,7 +316,7 @@ fn distinct_pairs<'a>(sorted: &[&'a Pair], k: usize) -> Vec<&'a Pair> {
     picked
 }
 
-fn provenance_block(t: &Table) -> String {
+fn provenance_block(t: &Frame) -> String {
     let p = &t.provenance;
     let rows = [
         ("dataset", p.dataset.clone()),
@@ -348,7 +348,7 @@ fn provenance_block(t: &Table) -> String {
 }
 
 /// The comparison section, when the run directory holds a comparison with the previous run.
-fn comparison_section(t: &Table, out: &Path) -> Result<String> {
+fn comparison_section(t: &Frame, out: &Path) -> Result<String> {
     let path = t.dir.join(COMPARE_FILE);
     let Ok(text) = std::fs::read_to_string(&path) else {
         return Ok(String::new());
@@ -386,7 +386,7 @@ fn comparison_section(t: &Table, out: &Path) -> Result<String> {
         )
     };
     html += "</p>\n";
-    let Ok(base) = Table::load(Path::new(&baseline_dir)) else {
+    let Ok(base) = Frame::load(Path::new(&baseline_dir)) else {
         return Ok(
             html + "<p>(The baseline dataset is no longer readable: no distribution figure.)</p>\n"
         );
@@ -396,7 +396,7 @@ fn comparison_section(t: &Table, out: &Path) -> Result<String> {
         .filter(|c| t.outputs().iter().any(|o| o == *c) && base.outputs().iter().any(|o| o == *c))
         .map(|c| {
             let (label, scale) = axis(c);
-            let vals = |t: &Table| {
+            let vals = |t: &Frame| {
                 t.reals(c)
                     .into_iter()
                     .flatten()
@@ -435,7 +435,7 @@ table.rho td{text-align:right}.wide{overflow-x:auto}code{font-size:0.95em}";
 /// Writes the report of `dir` into `out` (replacing it); returns the page's path.
 pub fn write_report(dir: &Path, out: &Path, thumbnail: Option<&Path>) -> Result<PathBuf> {
     figures::register_font()?;
-    let t = Table::load(dir)?;
+    let t = Frame::load(dir)?;
     let tmp = out.with_file_name(format!(
         ".{}.tmp",
         out.file_name()
@@ -448,7 +448,7 @@ pub fn write_report(dir: &Path, out: &Path, thumbnail: Option<&Path>) -> Result<
     }
     std::fs::create_dir_all(&tmp).with_context(|| format!("{}: cannot create", tmp.display()))?;
     let outcomes = t.outcomes();
-    let rows: Vec<usize> = (0..t.len()).collect();
+    let rows: Vec<usize> = (0..t.rows()).collect();
     let headline: Vec<String> = HEADLINE_OUTPUTS
         .iter()
         .map(|s| s.to_string())
@@ -456,7 +456,7 @@ pub fn write_report(dir: &Path, out: &Path, thumbnail: Option<&Path>) -> Result<
         .collect();
     let g = summarize::summarize_rows(&t, &rows, &headline, false)?;
     let name = esc(&t.provenance.study);
-    let mut html = format!("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>tether study report: {name}</title><style>{STYLE}</style></head><body>\n<h1>Study <code>{name}</code>: {} cases</h1>\n", t.len());
+    let mut html = format!("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>tether study report: {name}</title><style>{STYLE}</style></head><body>\n<h1>Study <code>{name}</code>: {} cases</h1>\n", t.rows());
     if let Some(s) = &t.study {
         if !s.description().is_empty() {
             writeln!(html, "<p>{}</p>", esc(s.description()))?;
@@ -467,6 +467,9 @@ pub fn write_report(dir: &Path, out: &Path, thumbnail: Option<&Path>) -> Result<
     html += &running_figure(&t, &tmp)?;
     html += &sensitivity_section(&t, &tmp, &outcomes)?;
     html += "<h2>Summary</h2>\n<p>Probabilities over all cases (failed counted as an outcome, Wilson intervals); means with Student t intervals (run <code>tether study summarize DIR --bca</code> for BCa bootstrap intervals, better for skewed outputs); quantiles with exact order-statistic intervals (\"not attainable\" when the sample is too small for the level).</p>\n";
+    if let Some(note) = summarize::design_note(&t)? {
+        writeln!(html, "<p class=\"note\">Design: {}.</p>", esc(&note))?;
+    }
     html += &summarize::to_html(std::slice::from_ref(&g));
     html += &provenance_block(&t);
     html += "</body></html>\n";
@@ -485,7 +488,7 @@ pub fn write_report(dir: &Path, out: &Path, thumbnail: Option<&Path>) -> Result<
 }
 
 /// A small distribution figure of the first headline output (the README's thumbnail).
-fn write_thumbnail(t: &Table, outcomes: &[String], path: &Path) -> Result<()> {
+fn write_thumbnail(t: &Frame, outcomes: &[String], path: &Path) -> Result<()> {
     let Some(column) = HEADLINE_OUTPUTS
         .iter()
         .rev()
@@ -495,7 +498,7 @@ fn write_thumbnail(t: &Table, outcomes: &[String], path: &Path) -> Result<()> {
     };
     let (label, scale) = axis(column);
     let series = split_by_outcome(t, column, outcomes, scale);
-    let title = format!("{} cases: {label} by outcome", t.len());
+    let title = format!("{} cases: {label} by outcome", t.rows());
     figures::distribution(path, THUMB_SIZE, &title, &label, &series)
 }
 

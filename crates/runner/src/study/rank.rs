@@ -22,6 +22,7 @@
 use super::dataset::Cell;
 use super::expr::{parse_constraint, parse_term, Constraint, Term};
 use super::frame::{labelled, Frame};
+use super::intervals::{self, Blocks};
 use super::plot::{self, Heat, Mark};
 use crate::InputError;
 use anyhow::Result;
@@ -143,10 +144,15 @@ pub struct Ranking {
     pub warnings: Vec<String>,
     /// The answer in one paragraph.
     pub answer: String,
+    /// What the intervals mean for the dataset's design (absent for independent cases).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub design_note: Option<String>,
 }
 
 struct Ctx<'a> {
     frame: &'a Frame,
+    /// Independent scramblings (RQMC intervals) when the dataset has several.
+    blocks: Option<Blocks>,
     objective: Term,
     constraints: Vec<Constraint>,
     confidence: f64,
@@ -188,6 +194,7 @@ pub fn rank(frame: &Frame, a: &RankArgs) -> Result<Ranking> {
     };
     let mut ctx = Ctx {
         frame,
+        blocks: Blocks::of(frame)?,
         objective: parse_term(text)?,
         constraints: a
             .subject_to
@@ -214,7 +221,13 @@ pub fn rank(frame: &Frame, a: &RankArgs) -> Result<Ranking> {
         ),
     }
     let answer = answer(&ctx, &ranked, baseline.as_ref());
+    let design = frame
+        .study
+        .as_ref()
+        .map(|s| s.design().as_str().to_string())
+        .unwrap_or_default();
     Ok(Ranking {
+        design_note: intervals::design_note(&design, ctx.blocks.as_ref()),
         objective: ctx.objective.to_string(),
         direction: if minimize { "minimize" } else { "maximize" },
         constraints: ctx.constraints.iter().map(|c| c.text.clone()).collect(),
@@ -262,7 +275,8 @@ impl Ctx<'_> {
         Ok(rows.iter().filter_map(|&i| col[i]).collect())
     }
 
-    fn events_of(&mut self, term: &Term, rows: &[usize]) -> Result<Vec<bool>> {
+    /// The event of a probability term in every row of the frame (empty for a mean).
+    fn mask_of(&mut self, term: &Term) -> Result<Vec<bool>> {
         let Term::Probability(e) = term else {
             return Ok(Vec::new());
         };
@@ -273,11 +287,32 @@ impl Ctx<'_> {
                 self.warnings.push(x);
             }
         }
+        Ok(m)
+    }
+
+    fn events_of(&mut self, term: &Term, rows: &[usize]) -> Result<Vec<bool>> {
+        let m = self.mask_of(term)?;
         Ok(rows.iter().map(|&i| m[i]).collect())
+    }
+
+    /// A term's values in every row: the column (means) or the event as 0/1 (probabilities).
+    fn term_values(&mut self, term: &Term) -> Result<Vec<Option<f64>>> {
+        match term {
+            Term::Mean(c) => self.frame.numeric(c),
+            Term::Probability(_) => Ok(self
+                .mask_of(term)?
+                .into_iter()
+                .map(|b| Some(f64::from(u8::from(b))))
+                .collect()),
+        }
     }
 
     fn objective_of(&mut self, rows: &[usize]) -> Result<Option<Estimate>> {
         let term = self.objective.clone();
+        if let Some(b) = self.blocks.clone() {
+            let v = self.term_values(&term)?;
+            return Ok(b.interval(rows, |r| v[r], self.confidence)?);
+        }
         Ok(match &term {
             Term::Mean(c) => {
                 let v = self.values_of(c, rows)?;
@@ -319,6 +354,14 @@ impl Ctx<'_> {
     }
 
     fn judge(&mut self, c: &Constraint, rows: &[usize]) -> Result<Judged> {
+        if let Some(b) = self.blocks.clone() {
+            let v = self.term_values(&c.term)?;
+            let two = 2.0 * self.confidence - 1.0;
+            let e = b.interval(rows, |r| v[r], two)?;
+            let count = matches!(c.term, Term::Probability(_))
+                .then(|| rows.iter().filter(|&&r| v[r] == Some(1.0)).count() as u64);
+            return Ok(judge_rqmc(c, e, count, rows.len()));
+        }
         match &c.term {
             Term::Probability(_) => {
                 let ev = self.events_of(&c.term, rows)?;
@@ -360,6 +403,21 @@ impl Ctx<'_> {
             .collect();
         let term = self.objective.clone();
         let level = multiple::bonferroni_confidence(self.confidence, family)?;
+        if let Some(b) = self.blocks.clone() {
+            let v = self.term_values(&term)?;
+            let Some(mut d) = b.difference(rows, base, |r| v[r], level)? else {
+                return Ok(None);
+            };
+            d.confidence = self.confidence;
+            if family > 1 {
+                d.method = "rqmc_student_t_bonferroni";
+            }
+            return Ok(Some(Paired {
+                difference: d,
+                p_value: None,
+                comparisons: family,
+            }));
+        }
         match &term {
             Term::Mean(c) => {
                 let col = self.frame.numeric(c)?;
@@ -436,6 +494,45 @@ fn judge_probability(c: &Constraint, k: u64, n: u64, confidence: f64) -> Result<
     })
 }
 
+/// Feasible when the one-sided bound on the constraint's side meets the limit, infeasible when
+/// the other one-sided bound is past it, undecided otherwise.
+fn verdict_of(c: &Constraint, e: &Estimate) -> Verdict {
+    let (ok, bad) = if c.op.is_upper() {
+        (e.upper <= c.limit, e.lower > c.limit)
+    } else {
+        (e.lower >= c.limit, e.upper < c.limit)
+    };
+    match (ok, bad) {
+        (true, _) => Verdict::Feasible,
+        (_, true) => Verdict::Infeasible,
+        _ => Verdict::Undecided,
+    }
+}
+
+/// A constraint judged by the RQMC interval `e` (two-sided at 2·confidence − 1, so its ends are
+/// the one-sided bounds); None (a block without values): undecided. Probability bounds are
+/// clipped to [0, 1]. No replicate count is proposed: more scramblings, not more rows, narrow it.
+fn judge_rqmc(c: &Constraint, e: Option<Estimate>, count: Option<u64>, rows: usize) -> Judged {
+    let clip = |x: f64| {
+        if count.is_some() {
+            x.clamp(0.0, 1.0)
+        } else {
+            x
+        }
+    };
+    Judged {
+        constraint: c.text.clone(),
+        estimate: e.map_or(f64::NAN, |e| e.estimate),
+        count,
+        n: e.map_or(rows, |e| e.n),
+        lower: e.map_or(f64::NEG_INFINITY, |e| clip(e.lower)),
+        upper: e.map_or(f64::INFINITY, |e| clip(e.upper)),
+        method: "rqmc_student_t_one_sided",
+        verdict: e.map_or(Verdict::Undecided, |e| verdict_of(c, &e)),
+        replicates_to_decide: None,
+    }
+}
+
 fn judge_mean(c: &Constraint, v: &[f64], confidence: f64) -> Result<Judged> {
     if v.len() < 2 {
         return Ok(Judged {
@@ -453,16 +550,7 @@ fn judge_mean(c: &Constraint, v: &[f64], confidence: f64) -> Result<Judged> {
     // The two-sided interval at 1 − 2α has the one-sided 1 − α bounds as its ends.
     let two = 2.0 * confidence - 1.0;
     let e = means::student_t(v, two)?;
-    let (ok, bad) = if c.op.is_upper() {
-        (e.upper <= c.limit, e.lower > c.limit)
-    } else {
-        (e.lower >= c.limit, e.upper < c.limit)
-    };
-    let verdict = match (ok, bad) {
-        (true, _) => Verdict::Feasible,
-        (_, true) => Verdict::Infeasible,
-        _ => Verdict::Undecided,
-    };
+    let verdict = verdict_of(c, &e);
     let sd = means::mean_variance(v).1.sqrt();
     let gap = (e.estimate - c.limit).abs();
     let needed = (verdict == Verdict::Undecided && gap > 0.0)
@@ -693,8 +781,32 @@ fn answer(ctx: &Ctx<'_>, ranked: &[Ranked], baseline: Option<&(u64, String)>) ->
     s
 }
 
+/// The printed ranking: header, one line per cell (the first `top`), legend, warnings,
+/// answer and the design note.
 fn text(frame: &Frame, r: &Ranking, top: Option<usize>) -> String {
-    let mut s = String::new();
+    let mut s = header(frame, r);
+    for c in r.cells.iter().take(top.unwrap_or(usize::MAX)) {
+        s.push_str(&cell_line(r, c));
+    }
+    if top.is_some_and(|t| t < r.cells.len()) {
+        s.push_str(&format!(
+            "… {} more cells (--json has all)\n",
+            r.cells.len() - top.unwrap_or(0)
+        ));
+    }
+    s.push_str("\nconstraint columns: events/rows, the deciding one-sided bound, verdict, (n: replicates per cell that would decide it at the observed rate)\n");
+    for w in &r.warnings {
+        s.push_str(&format!("warning: {w}\n"));
+    }
+    s.push_str(&format!("\nanswer: {}\n", r.answer));
+    if let Some(n) = &r.design_note {
+        s.push_str(&format!("note: {n}\n"));
+    }
+    s
+}
+
+/// The objective, constraints and baseline lines and the column headings.
+fn header(frame: &Frame, r: &Ranking) -> String {
     let unit = match r
         .objective
         .strip_prefix("mean(")
@@ -703,7 +815,7 @@ fn text(frame: &Frame, r: &Ranking, top: Option<usize>) -> String {
         Some(c) => format!(" [{}]", super::frame::unit_of(c)).replace(" []", ""),
         None => String::new(),
     };
-    s.push_str(&format!(
+    let mut s = format!(
         "{} {}{} over {} cells, {} rows; intervals {} %\n",
         r.direction,
         r.objective,
@@ -711,7 +823,7 @@ fn text(frame: &Frame, r: &Ranking, top: Option<usize>) -> String {
         r.cells.len(),
         frame.rows(),
         r.confidence * 100.0
-    ));
+    );
     for c in &r.constraints {
         s.push_str(&format!(
             "subject to {c} (one-sided {} % bounds)\n",
@@ -730,65 +842,56 @@ fn text(frame: &Frame, r: &Ranking, top: Option<usize>) -> String {
         s.push_str(&format!(" {:<34}", format!("constraint {}", i + 1)));
     }
     s.push_str(" vs baseline [interval]\n");
-    for c in r.cells.iter().take(top.unwrap_or(usize::MAX)) {
-        let vals: Vec<String> = c.values.values().map(|v| v.to_string()).collect();
-        let obj = c
-            .objective
-            .map(|e| format!("{} [{}, {}]", sig(e.estimate), sig(e.lower), sig(e.upper)))
-            .unwrap_or_else(|| "-".into());
-        s.push_str(&format!(
-            "{:>4} {:>5} {:<40} {:>4} {:<32}",
-            c.rank,
-            c.cell,
-            vals.join(", "),
-            c.cases,
-            obj
-        ));
-        for j in &c.constraints {
-            let count = j.count.map(|k| format!("{k}/{} ", j.n)).unwrap_or_default();
-            let bound = if j.verdict == Verdict::Infeasible {
-                j.lower
-            } else {
-                j.upper
-            };
-            let need = j
-                .replicates_to_decide
-                .map(|n| format!(" (n {n})"))
-                .unwrap_or_default();
-            s.push_str(&format!(
-                " {:<34}",
-                format!("{count}{} {}{need}", sig(bound), verdict_word(j.verdict))
-            ));
-        }
-        let d = match &c.vs_baseline {
-            Some(p) => format!(
-                "{} [{}, {}]{}",
-                sig(p.difference.estimate),
-                sig(p.difference.lower),
-                sig(p.difference.upper),
-                if p.comparisons > 1 {
-                    format!(" (Bonferroni, m = {})", p.comparisons)
-                } else {
-                    String::new()
-                }
-            ),
-            None if r.baseline.as_ref().is_some_and(|b| b.0 == c.cell) => "baseline".into(),
-            None => "-".into(),
-        };
-        s.push_str(&format!(" {d}\n"));
-    }
-    if top.is_some_and(|t| t < r.cells.len()) {
-        s.push_str(&format!(
-            "… {} more cells (--json has all)\n",
-            r.cells.len() - top.unwrap_or(0)
-        ));
-    }
-    s.push_str("\nconstraint columns: events/rows, the deciding one-sided bound, verdict, (n: replicates per cell that would decide it at the observed rate)\n");
-    for w in &r.warnings {
-        s.push_str(&format!("warning: {w}\n"));
-    }
-    s.push_str(&format!("\nanswer: {}\n", r.answer));
     s
+}
+
+/// One ranked cell: rank, id, swept values, rows, objective, constraints, baseline difference.
+fn cell_line(r: &Ranking, c: &Ranked) -> String {
+    let vals: Vec<String> = c.values.values().map(|v| v.to_string()).collect();
+    let obj = c
+        .objective
+        .map(|e| format!("{} [{}, {}]", sig(e.estimate), sig(e.lower), sig(e.upper)))
+        .unwrap_or_else(|| "-".into());
+    let mut s = format!(
+        "{:>4} {:>5} {:<40} {:>4} {:<32}",
+        c.rank,
+        c.cell,
+        vals.join(", "),
+        c.cases,
+        obj
+    );
+    for j in &c.constraints {
+        let count = j.count.map(|k| format!("{k}/{} ", j.n)).unwrap_or_default();
+        let bound = if j.verdict == Verdict::Infeasible {
+            j.lower
+        } else {
+            j.upper
+        };
+        let need = j
+            .replicates_to_decide
+            .map(|n| format!(" (n {n})"))
+            .unwrap_or_default();
+        s.push_str(&format!(
+            " {:<34}",
+            format!("{count}{} {}{need}", sig(bound), verdict_word(j.verdict))
+        ));
+    }
+    let d = match &c.vs_baseline {
+        Some(p) => format!(
+            "{} [{}, {}]{}",
+            sig(p.difference.estimate),
+            sig(p.difference.lower),
+            sig(p.difference.upper),
+            if p.comparisons > 1 {
+                format!(" (Bonferroni, m = {})", p.comparisons)
+            } else {
+                String::new()
+            }
+        ),
+        None if r.baseline.as_ref().is_some_and(|b| b.0 == c.cell) => "baseline".into(),
+        None => "-".into(),
+    };
+    s + &format!(" {d}\n")
 }
 
 /// Which swept axes a figure shows: explicit keys or the axes with most values.
@@ -852,6 +955,11 @@ fn mark_of(c: &Ranked, best: u64) -> Mark {
     }
 }
 
+/// Swept axes of the figure with their values.
+type Axes = [(String, Vec<toml::Value>)];
+
+/// The objective against one swept axis (a curve) or two (a heat map); the other swept keys
+/// are held at the best cell's values.
 fn figure(frame: &Frame, r: &Ranking, a: &RankArgs, path: &Path) -> Result<()> {
     let axes = figure_axes(frame, a)?;
     let Some(best) = r.cells.first() else {
@@ -863,14 +971,6 @@ fn figure(frame: &Frame, r: &Ranking, a: &RankArgs, path: &Path) -> Result<()> {
         .filter(|(k, _)| !axes.iter().any(|ax| &ax.0 == *k))
         .map(|(k, v)| format!("{k} = {v}"))
         .collect();
-    let matches = |c: &Ranked, fixed: &[(&str, &toml::Value)]| {
-        best.values
-            .iter()
-            .all(|(k, v)| match fixed.iter().find(|f| f.0 == k) {
-                Some((_, want)) => json_matches(v_of(c, k), want),
-                None => axes.iter().any(|ax| &ax.0 == k) || v_of(c, k) == v,
-            })
-    };
     let title = format!(
         "{} {}{}",
         r.direction,
@@ -890,41 +990,63 @@ fn figure(frame: &Frame, r: &Ranking, a: &RankArgs, path: &Path) -> Result<()> {
         None => r.objective.clone(),
     };
     if axes.len() == 1 {
-        let (k, vals) = &axes[0];
-        let pts: Vec<plot::Point> = vals
-            .iter()
-            .filter_map(|v| {
-                let c = r.cells.iter().find(|c| matches(c, &[(k.as_str(), v)]))?;
-                let e = c.objective?;
-                Some((
-                    v.as_float().or(v.as_integer().map(|i| i as f64))?,
-                    e.estimate,
-                    e.lower,
-                    e.upper,
-                    mark_of(c, best.cell),
-                ))
-            })
-            .collect();
-        return plot::curve(
-            path,
-            &title,
-            &labelled(&super::spec::column_name(k)),
-            &y_label,
-            &pts,
-            false,
-        );
+        figure_curve(r, &axes, path, &title, &y_label)
+    } else {
+        figure_map(r, &axes, path, &title, &y_label)
     }
+}
+
+/// True when cell `c` has the `fixed` values and, on the other swept keys that are not
+/// figure axes, the best cell's values.
+fn in_slice(best: &Ranked, axes: &Axes, c: &Ranked, fixed: &[(&str, &toml::Value)]) -> bool {
+    best.values
+        .iter()
+        .all(|(k, v)| match fixed.iter().find(|f| f.0 == k) {
+            Some((_, want)) => json_matches(v_of(c, k), want),
+            None => axes.iter().any(|ax| &ax.0 == k) || v_of(c, k) == v,
+        })
+}
+
+fn figure_curve(r: &Ranking, axes: &Axes, path: &Path, title: &str, y_label: &str) -> Result<()> {
+    let best = &r.cells[0];
+    let (k, vals) = &axes[0];
+    let pts: Vec<plot::Point> = vals
+        .iter()
+        .filter_map(|v| {
+            let c = r
+                .cells
+                .iter()
+                .find(|c| in_slice(best, axes, c, &[(k.as_str(), v)]))?;
+            let e = c.objective?;
+            Some((
+                v.as_float().or(v.as_integer().map(|i| i as f64))?,
+                e.estimate,
+                e.lower,
+                e.upper,
+                mark_of(c, best.cell),
+            ))
+        })
+        .collect();
+    plot::curve(
+        path,
+        title,
+        &labelled(&super::spec::column_name(k)),
+        y_label,
+        &pts,
+        false,
+    )
+}
+
+fn figure_map(r: &Ranking, axes: &Axes, path: &Path, title: &str, y_label: &str) -> Result<()> {
+    let best = &r.cells[0];
     let ((kx, vx), (ky, vy)) = (&axes[0], &axes[1]);
     let mut values = vec![vec![None; vx.len()]; vy.len()];
     let mut marks = vec![vec![Mark::Empty; vx.len()]; vy.len()];
     let mut notes = vec![vec![String::new(); vx.len()]; vy.len()];
     for (iy, y) in vy.iter().enumerate() {
         for (ix, x) in vx.iter().enumerate() {
-            if let Some(c) = r
-                .cells
-                .iter()
-                .find(|c| matches(c, &[(kx.as_str(), x), (ky.as_str(), y)]))
-            {
+            let fixed = [(kx.as_str(), x), (ky.as_str(), y)];
+            if let Some(c) = r.cells.iter().find(|c| in_slice(best, axes, c, &fixed)) {
                 values[iy][ix] = c.objective.map(|e| e.estimate);
                 marks[iy][ix] = mark_of(c, best.cell);
                 notes[iy][ix] = c.objective.map(|e| sig(e.estimate)).unwrap_or_default();
@@ -935,10 +1057,10 @@ fn figure(frame: &Frame, r: &Ranking, a: &RankArgs, path: &Path) -> Result<()> {
     plot::heatmap(
         path,
         &Heat {
-            title: &title,
+            title,
             x_label: &labelled(&super::spec::column_name(kx)),
             y_label: &labelled(&super::spec::column_name(ky)),
-            value_label: &y_label,
+            value_label: y_label,
             x_ticks: ticks(vx),
             y_ticks: ticks(vy),
             values,

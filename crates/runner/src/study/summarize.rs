@@ -18,13 +18,13 @@
 //! Markdown; the flat formats are one row per (group, quantity).
 
 use super::dataset::Cell;
+use super::frame::{order_outcomes, population, Frame, Provenance, COMPLETED, HEADLINE_OUTPUTS};
+use super::intervals::{self, Blocks};
 use super::spec::column_name;
-use super::table::HEADLINE_OUTPUTS;
-use super::table::{order_outcomes, population, values_where, Provenance, Table, COMPLETED};
 use crate::InputError;
 use anyhow::Result;
 use serde::Serialize;
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 use tether_stats::quantiles::QuantileEstimate;
 use tether_stats::Estimate;
 
@@ -41,11 +41,14 @@ const BCA_SEED: u64 = 1;
 pub struct Proportion {
     /// Cases with the event.
     pub count: u64,
-    /// Estimate, interval, n, confidence and method (`wilson`).
+    /// Estimate, interval, n (cases), confidence and method (`wilson`, or `rqmc_student_t`).
     #[serde(flatten)]
     pub estimate: Estimate,
     /// What the denominator is.
     pub population: String,
+    /// Independent scramblings the RQMC interval is over (absent for other designs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub blocks: Option<usize>,
 }
 
 /// A proportion of `k` events in `n` cases with its Wilson interval (None when n = 0).
@@ -55,6 +58,27 @@ pub fn proportion(k: u64, n: u64, population: &str) -> Option<Proportion> {
         count: k,
         estimate,
         population: population.to_string(),
+        blocks: None,
+    })
+}
+
+/// The fraction of `rows` with `event`, design-aware ([`intervals::proportion`]: Wilson, or
+/// the RQMC interval over `blocks`); None when there are no rows (or a block is empty).
+pub fn proportion_of(
+    rows: &[usize],
+    event: impl Fn(usize) -> bool,
+    blocks: Option<&Blocks>,
+    population: &str,
+) -> Option<Proportion> {
+    let count = rows.iter().filter(|&&r| event(r)).count() as u64;
+    let estimate = intervals::proportion(rows, event, blocks, CONFIDENCE)
+        .ok()
+        .flatten()?;
+    Some(Proportion {
+        count,
+        estimate,
+        population: blocks.map_or_else(|| population.to_string(), |b| b.population(population)),
+        blocks: blocks.map(|b| b.count),
     })
 }
 
@@ -78,6 +102,9 @@ pub struct OutputStats {
     /// p5, p50, p95 with order-statistic intervals (`interval` null: not attainable at this
     /// n; `min_n` says which n would do).
     pub quantiles: Vec<QuantileEstimate>,
+    /// Independent scramblings the RQMC mean interval is over (absent for other designs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub blocks: Option<usize>,
 }
 
 /// Statistics of the values (None when there are none).
@@ -102,6 +129,7 @@ pub fn output_stats(values: &[f64], population: String, bca: bool) -> Option<Out
             .iter()
             .filter_map(|&p| tether_stats::quantiles::quantile_interval(values, p, CONFIDENCE).ok())
             .collect(),
+        blocks: None,
     })
 }
 
@@ -151,48 +179,54 @@ pub enum Bins {
     Edges(Vec<f64>),
 }
 
-/// Summarises the rows `rows` of the table (one group).
+/// Summarises the rows `rows` (ascending) of the frame as one group; the intervals are
+/// design-aware (RQMC over the scramblings when the dataset has several).
 pub fn summarize_rows(
-    t: &Table,
+    t: &Frame,
     rows: &[usize],
     outputs: &[String],
     bca: bool,
 ) -> Result<GroupSummary> {
+    let blocks = Blocks::of(t)?;
+    let blocks = blocks.as_ref();
     let all_outcomes = t.outcomes();
     let outcome = t.outcome_of_rows();
-    let n = rows.len() as u64;
     let mut counts: BTreeMap<String, u64> = all_outcomes.iter().map(|o| (o.clone(), 0)).collect();
     for &r in rows {
         *counts.entry(outcome[r].clone()).or_insert(0) += 1;
     }
     let probabilities = counts
-        .iter()
-        .filter_map(|(o, &k)| Some((o.clone(), proportion(k, n, ALL_CASES)?)))
+        .keys()
+        .filter_map(|o| {
+            let p = proportion_of(rows, |r| outcome[r] == *o, blocks, ALL_CASES)?;
+            Some((o.clone(), p))
+        })
         .collect();
-    let not_completed = proportion(
-        n - counts.get(COMPLETED).copied().unwrap_or(0),
-        n,
-        ALL_CASES,
-    );
-    let slack = t.column("slack").and_then(|c| {
-        let k = rows.iter().filter(|&&r| c[r] == Cell::B(true)).count() as u64;
-        proportion(k, n, SLACK_POPULATION)
-    });
-    let in_group: BTreeSet<usize> = rows.iter().copied().collect();
+    let not_completed = proportion_of(rows, |r| outcome[r] != COMPLETED, blocks, ALL_CASES);
+    let slack = t
+        .get("slack")
+        .and_then(|c| proportion_of(rows, |r| c[r] == Cell::B(true), blocks, SLACK_POPULATION));
     let group_outcomes: Vec<String> = rows.iter().map(|&r| outcome[r].clone()).collect();
     let mut stats = BTreeMap::new();
     for name in outputs {
         let col = t.output(name);
         let sub: Vec<Option<f64>> = rows.iter().map(|&r| col[r]).collect();
-        let values = values_where(&col, |i| in_group.contains(&i));
+        let values: Vec<f64> = sub.iter().flatten().copied().collect();
         let pop = population(&group_outcomes, &sub, &all_outcomes);
-        if let Some(s) = output_stats(&values, pop, bca) {
+        if let Some(mut s) = output_stats(&values, pop, bca) {
+            if let Some(b) = blocks {
+                s.mean = intervals::mean(rows, |r| col[r], Some(b), CONFIDENCE)
+                    .ok()
+                    .flatten();
+                s.population = b.population(&s.population);
+                s.blocks = Some(b.count);
+            }
             stats.insert(name.clone(), s);
         }
     }
     Ok(GroupSummary {
         group: BTreeMap::new(),
-        cases: n,
+        cases: rows.len() as u64,
         outcomes: counts,
         probabilities,
         not_completed,
@@ -243,11 +277,11 @@ fn bin_of(v: f64, edges: &[f64]) -> (usize, String) {
 }
 
 /// Group value of one key for every row: (sort key, JSON label).
-fn key_values(t: &Table, key: &str, bins: Option<&Bins>) -> Result<Vec<(Cell, serde_json::Value)>> {
-    let col = t.column(key).ok_or_else(|| {
+fn key_values(t: &Frame, key: &str, bins: Option<&Bins>) -> Result<Vec<(Cell, serde_json::Value)>> {
+    let col = t.get(key).ok_or_else(|| {
         InputError(format!(
             "--by `{key}`: no such column; columns: {}",
-            t.names.join(", ")
+            t.names().join(", ")
         ))
     })?;
     match bins {
@@ -270,7 +304,7 @@ fn key_values(t: &Table, key: &str, bins: Option<&Bins>) -> Result<Vec<(Cell, se
 }
 
 /// Summaries of every group of the table.
-pub fn summarize(t: &Table, o: &Options) -> Result<Vec<GroupSummary>> {
+pub fn summarize(t: &Frame, o: &Options) -> Result<Vec<GroupSummary>> {
     for k in o.bins.keys() {
         if !o.by.contains(k) {
             return Err(
@@ -283,7 +317,7 @@ pub fn summarize(t: &Table, o: &Options) -> Result<Vec<GroupSummary>> {
             .map(|k| key_values(t, k, o.bins.get(k)))
             .collect::<Result<_>>()?;
     let mut groups: BTreeMap<Vec<Cell>, Vec<usize>> = BTreeMap::new();
-    for r in 0..t.len() {
+    for r in 0..t.rows() {
         groups
             .entry(keys.iter().map(|k| k[r].0.clone()).collect())
             .or_default()
@@ -585,7 +619,7 @@ pub fn resolve_key(k: &str) -> String {
 
 /// The `--by` keys as column names: `cell` expands to `cell_id` and the sweep axes; none
 /// given: by cell when the study has several, else no grouping.
-fn resolve_by(t: &Table, by: &[String]) -> Vec<String> {
+fn resolve_by(t: &Frame, by: &[String]) -> Vec<String> {
     let cell_keys = || -> Vec<String> {
         let mut v = vec!["cell_id".to_string()];
         if let Some(s) = &t.study {
@@ -612,7 +646,7 @@ fn resolve_by(t: &Table, by: &[String]) -> Vec<String> {
 }
 
 /// Outputs to summarise: `all`, named ones, or (none given) the headline outputs present.
-fn resolve_outputs(t: &Table, names: &[String]) -> Result<Vec<String>> {
+fn resolve_outputs(t: &Frame, names: &[String]) -> Result<Vec<String>> {
     let present = t.outputs();
     if names.iter().any(|n| n == "all") {
         return Ok(present);
@@ -666,21 +700,39 @@ pub struct SummarizeArgs {
     pub json: bool,
 }
 
-/// The JSON document: provenance, grouping and the groups.
-pub fn json_document(p: &Provenance, by: &[String], groups: &[GroupSummary]) -> serde_json::Value {
-    serde_json::json!({
+/// The JSON document: provenance, grouping, the groups and (for designs whose intervals need
+/// it) a note on what the intervals mean.
+pub fn json_document(
+    p: &Provenance,
+    by: &[String],
+    groups: &[GroupSummary],
+    note: Option<&str>,
+) -> serde_json::Value {
+    let mut doc = serde_json::json!({
         "dataset": p.dataset,
         "study": p.study,
         "provenance": p,
         "confidence": CONFIDENCE,
         "by": by,
         "groups": groups,
-    })
+    });
+    if let Some(n) = note {
+        doc["design_note"] = n.into();
+    }
+    doc
+}
+
+/// What the intervals of the frame's design mean ([`intervals::design_note`]).
+pub fn design_note(t: &Frame) -> Result<Option<String>> {
+    Ok(intervals::design_note(
+        &t.provenance.design,
+        Blocks::of(t)?.as_ref(),
+    ))
 }
 
 /// `tether study summarize DIR …`.
 pub fn run(a: &SummarizeArgs) -> Result<()> {
-    let t = Table::load_allowing(&a.dir, a.allow_incomplete)?;
+    let t = Frame::load_allowing(&a.dir, a.allow_incomplete)?;
     let by = resolve_by(&t, &a.by);
     let bins = a
         .bins
@@ -694,12 +746,18 @@ pub fn run(a: &SummarizeArgs) -> Result<()> {
         bca: a.bca,
     };
     let groups = summarize(&t, &opts)?;
+    let note = design_note(&t)?;
     let format = if a.json { Format::Json } else { a.format };
     match format {
         Format::Json => {
             crate::outln!(
                 "{}",
-                serde_json::to_string_pretty(&json_document(&t.provenance, &by, &groups))?
+                serde_json::to_string_pretty(&json_document(
+                    &t.provenance,
+                    &by,
+                    &groups,
+                    note.as_deref()
+                ))?
             )
         }
         Format::Csv => crate::out!("{}", to_csv(&groups)),
@@ -720,13 +778,16 @@ pub fn run(a: &SummarizeArgs) -> Result<()> {
                 p.engine.join(" | ")
             );
             crate::out!("{}", to_table(&groups));
+            if let Some(n) = &note {
+                crate::outln!("note: {n}");
+            }
         }
     }
     Ok(())
 }
 
 /// The distinct outcome names of several tables, `completed` first.
-pub fn outcomes_of(tables: &[&Table]) -> Vec<String> {
+pub fn outcomes_of(tables: &[&Frame]) -> Vec<String> {
     order_outcomes(tables.iter().flat_map(|t| t.outcomes()).collect())
 }
 
