@@ -104,17 +104,16 @@ fn check_reports_the_case_count() {
     assert!(out.contains("initial__alpha_rad"), "{out}");
 }
 
-#[test]
-fn rows_identical_across_threads_and_shards() {
-    let t = tempfile::tempdir().unwrap();
-    let spec = write_spec(t.path(), "tiny.toml", TINY);
-    let one = t.path().join("one");
-    let two = t.path().join("two");
-    let shared = t.path().join("shards");
+/// Runs `spec` with 1 and 2 threads, as 3 shards into one directory, under SLURM array
+/// variables and as one static shard: the directories (one, two, shards, slurm, shard1).
+fn run_every_way(t: &Path, spec: &Path) -> [PathBuf; 5] {
+    let one = t.join("one");
+    let two = t.join("two");
+    let shared = t.join("shards");
     run_ok(&[
         "study",
         "run",
-        s(&spec),
+        s(spec),
         "--out",
         s(&one),
         "--threads",
@@ -124,7 +123,7 @@ fn rows_identical_across_threads_and_shards() {
     run_ok(&[
         "study",
         "run",
-        s(&spec),
+        s(spec),
         "--out",
         s(&two),
         "--threads",
@@ -136,7 +135,7 @@ fn rows_identical_across_threads_and_shards() {
         run_ok(&[
             "study",
             "run",
-            s(&spec),
+            s(spec),
             "--out",
             s(&shared),
             "--threads",
@@ -147,9 +146,9 @@ fn rows_identical_across_threads_and_shards() {
         ]);
     }
     // SLURM array variables do not split the work (workers claim parts): this run does it all.
-    let slurm = t.path().join("slurm");
+    let slurm = t.join("slurm");
     let out = tether()
-        .args(["study", "run", s(&spec), "--out", s(&slurm), "--quiet"])
+        .args(["study", "run", s(spec), "--out", s(&slurm), "--quiet"])
         .env("SLURM_ARRAY_TASK_ID", "1")
         .env("SLURM_ARRAY_TASK_COUNT", "3")
         .output()
@@ -160,18 +159,25 @@ fn rows_identical_across_threads_and_shards() {
         String::from_utf8_lossy(&out.stderr)
     );
     // A static shard into its own directory.
-    let shard1 = t.path().join("shard1");
+    let shard1 = t.join("shard1");
     run_ok(&[
         "study",
         "run",
-        s(&spec),
+        s(spec),
         "--out",
         s(&shard1),
         "--shard",
         "1/3",
         "--quiet",
     ]);
+    [one, two, shared, slurm, shard1]
+}
 
+#[test]
+fn rows_identical_across_threads_and_shards() {
+    let t = tempfile::tempdir().unwrap();
+    let spec = write_spec(t.path(), "tiny.toml", TINY);
+    let [one, two, shared, slurm, shard1] = run_every_way(t.path(), &spec);
     let (names, rows1) = read_cases(&one).unwrap();
     let (_, rows2) = read_cases(&two).unwrap();
     let (_, rows3) = read_cases(&shared).unwrap();
@@ -184,6 +190,13 @@ fn rows_identical_across_threads_and_shards() {
     assert_eq!(part_bytes(&one), part_bytes(&slurm));
     let shard_parts: Vec<u64> = part_bytes(&shard1).into_iter().map(|p| p.0).collect();
     assert_eq!(shard_parts, vec![1, 4]);
+    assert_tiny_rows(&names, &rows1);
+    assert_tiny_records(&one);
+}
+
+/// The columns and values of the tiny study's rows: units in names, the applied values
+/// recorded, every case a timeout without retrieval time.
+fn assert_tiny_rows(names: &[String], rows1: &[Vec<Cell>]) {
     // Expected columns, units in names, the applied values recorded.
     for c in [
         "case_id",
@@ -213,10 +226,14 @@ fn rows_identical_across_threads_and_shards() {
         .all(|r| matches!(r[modes], Cell::I(2) | Cell::I(3))));
     let outcome = names.iter().position(|n| n == "outcome").unwrap();
     let rt = names.iter().position(|n| n == "retrieval_time_s").unwrap();
-    for r in &rows1 {
+    for r in rows1 {
         assert_eq!(r[outcome], Cell::S("timeout".into()));
         assert_eq!(r[rt], Cell::Null, "no retrieval time when not completed");
     }
+}
+
+/// The tiny study's manifest, spec copy and retained trajectories in `one`.
+fn assert_tiny_records(one: &Path) {
     // Manifest and study.toml.
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(one.join("manifest.json")).unwrap()).unwrap();
@@ -286,10 +303,14 @@ fn resume_after_sigkill_and_sigterm_gives_the_uninterrupted_rows() {
     ]);
     let (_, want) = read_cases(&full).unwrap();
     assert_eq!(want.len(), 160);
+    sigkill_then_resume(t.path(), &spec, &want);
+    sigterm_then_resume(t.path(), &spec, &want);
+}
 
-    // SIGKILL mid-run.
-    let killed = t.path().join("killed");
-    let mut child = spawn_run(&spec, &killed);
+/// A run killed by SIGKILL, then refused with a changed spec, resumes to the rows `want`.
+fn sigkill_then_resume(t: &Path, spec: &Path, want: &[Vec<Cell>]) {
+    let killed = t.join("killed");
+    let mut child = spawn_run(spec, &killed);
     wait_for_parts(&killed, 3);
     child.kill().unwrap();
     child.wait().unwrap();
@@ -299,11 +320,7 @@ fn resume_after_sigkill_and_sigterm_gives_the_uninterrupted_rows() {
         "the run finished before it was killed ({parts} parts)"
     );
     // A changed spec is refused on resume.
-    let changed = write_spec(
-        t.path(),
-        "changed.toml",
-        &SLOW.replace("seed = 11", "seed = 12"),
-    );
+    let changed = write_spec(t, "changed.toml", &SLOW.replace("seed = 11", "seed = 12"));
     let o = tether()
         .args([
             "study",
@@ -325,7 +342,7 @@ fn resume_after_sigkill_and_sigterm_gives_the_uninterrupted_rows() {
     run_ok(&[
         "study",
         "run",
-        s(&spec),
+        s(spec),
         "--out",
         s(&killed),
         "--resume",
@@ -341,10 +358,12 @@ fn resume_after_sigkill_and_sigterm_gives_the_uninterrupted_rows() {
     assert_eq!(m["status"], "complete");
     // A run killed by SIGKILL leaves no run record (its rows are in the journal).
     assert_eq!(m["runs"].as_array().unwrap().len(), 1, "{m}");
+}
 
-    // SIGTERM: clean stop (exit 143), nothing half-written, then resume.
-    let termed = t.path().join("termed");
-    let mut child = spawn_run(&spec, &termed);
+/// SIGTERM: clean stop (exit 143), nothing half-written, then the resume gives `want`.
+fn sigterm_then_resume(t: &Path, spec: &Path, want: &[Vec<Cell>]) {
+    let termed = t.join("termed");
+    let mut child = spawn_run(spec, &termed);
     wait_for_parts(&termed, 2);
     let st = std::process::Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
@@ -366,7 +385,7 @@ fn resume_after_sigkill_and_sigterm_gives_the_uninterrupted_rows() {
     run_ok(&[
         "study",
         "run",
-        s(&spec),
+        s(spec),
         "--out",
         s(&termed),
         "--resume",
@@ -429,12 +448,10 @@ fn failing_cases_are_isolated_rows() {
     assert!(rows.iter().any(|r| r[slack] == Cell::Null));
 }
 
-#[test]
-fn bad_input_exits_2_and_writes_nothing() {
-    let t = tempfile::tempdir().unwrap();
-    let file = t.path().join("plain-file");
-    std::fs::write(&file, "x").unwrap();
-    let cases: Vec<(String, &str, Option<PathBuf>)> = vec![
+/// Bad specs (text, what the message must contain, the output directory if not the default)
+/// next to a plain `file`.
+fn bad_specs(file: &Path) -> Vec<(String, &'static str, Option<PathBuf>)> {
+    vec![
         (TINY.replace("[study]\n", "[study\n"), "TOML", None),
         (TINY.replace("seed = 7", "seed = 7\nsed = 8"), "sed", None),
         (TINY.replace("seed = 7", "seed = \"seven\""), "seed", None),
@@ -485,35 +502,20 @@ fn bad_input_exits_2_and_writes_nothing() {
         (
             TINY.to_string(),
             "exists and is not a directory",
-            Some(file.clone()),
+            Some(file.to_path_buf()),
         ),
-    ];
-    for (i, (text, want, out)) in cases.into_iter().enumerate() {
+    ]
+}
+
+#[test]
+fn bad_input_exits_2_and_writes_nothing() {
+    let t = tempfile::tempdir().unwrap();
+    let file = t.path().join("plain-file");
+    std::fs::write(&file, "x").unwrap();
+    for (i, (text, want, out)) in bad_specs(&file).into_iter().enumerate() {
         let spec = write_spec(t.path(), &format!("bad{i}.toml"), &text);
         let out = out.unwrap_or_else(|| t.path().join(format!("out{i}")));
-        let o = tether()
-            .args(["study", "run", s(&spec), "--out", s(&out), "--quiet"])
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "case {i} ({want}): {err}");
-        assert!(err.contains(want), "case {i}: expected {want:?} in: {err}");
-        assert!(!err.contains("panicked"), "{err}");
-        assert_eq!(err.matches("error:").count(), 1, "one message: {err}");
-        if !want.contains("directory") && !want.contains("create") {
-            assert!(
-                err.contains(&format!("bad{i}.toml")),
-                "names the file: {err}"
-            );
-            assert!(!out.exists(), "case {i}: nothing written");
-        }
-        let c = tether()
-            .args(["study", "check", s(&spec)])
-            .output()
-            .unwrap();
-        if !want.contains("directory") && !want.contains("create") {
-            assert_eq!(c.status.code(), Some(2), "check {i}");
-        }
+        assert_refused(i, &spec, want, &out);
     }
     let o = tether()
         .args(["study", "run", "--threads", "0"])
@@ -533,6 +535,31 @@ fn bad_input_exits_2_and_writes_nothing() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(!t.path().join("x").exists());
+}
+
+/// Bad spec `i` is refused by `run` (exit 2, one message naming the file and `want`, nothing
+/// written) and by `check`.
+fn assert_refused(i: usize, spec: &Path, want: &str, out: &Path) {
+    let o = tether()
+        .args(["study", "run", s(spec), "--out", s(out), "--quiet"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "case {i} ({want}): {err}");
+    assert!(err.contains(want), "case {i}: expected {want:?} in: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(err.matches("error:").count(), 1, "one message: {err}");
+    if !want.contains("directory") && !want.contains("create") {
+        assert!(
+            err.contains(&format!("bad{i}.toml")),
+            "names the file: {err}"
+        );
+        assert!(!out.exists(), "case {i}: nothing written");
+    }
+    let c = tether().args(["study", "check", s(spec)]).output().unwrap();
+    if !want.contains("directory") && !want.contains("create") {
+        assert_eq!(c.status.code(), Some(2), "check {i}");
+    }
 }
 
 #[test]

@@ -255,14 +255,7 @@ fn draw_into(path: &Path, title: &str, panels: &[Panel]) -> Result<()> {
                     });
             }
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FAMILY, 15))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(e)?;
+        crate::study::figures::draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 15, 0.85)?;
     }
     root.present().map_err(e)?;
     Ok(())

@@ -18,12 +18,14 @@
 //! no regression, 1: regression, 2: bad input.
 
 use super::frame::{population, values_where, Frame, Provenance, COMPLETED};
-use super::summarize::{proportion, Proportion};
+use super::intervals::{self, Blocks};
+use super::summarize::{proportion_of, Proportion};
 use crate::InputError;
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use tether_stats::means::MeanDifference;
 use tether_stats::shift::QuantileShift;
 use tether_stats::twosample::{AndersonResult, KsResult};
 use tether_stats::{Estimate, TestResult};
@@ -293,29 +295,75 @@ pub fn row_diff(a: &Frame, b: &Frame) -> RowDiff {
     }
 }
 
-fn count_in(outcomes: &[String], name: &str) -> u64 {
-    if name == "not_completed" {
-        outcomes.iter().filter(|o| *o != COMPLETED).count() as u64
-    } else {
-        outcomes.iter().filter(|o| *o == name).count() as u64
+/// The blocks of both runs when each has several scramblings (their differences are then
+/// compared block estimate against block estimate).
+struct RunBlocks {
+    a: Option<Blocks>,
+    b: Option<Blocks>,
+}
+
+impl RunBlocks {
+    fn of(a: &Frame, b: &Frame) -> Result<RunBlocks> {
+        Ok(RunBlocks {
+            a: Blocks::of(a)?,
+            b: Blocks::of(b)?,
+        })
+    }
+
+    /// Candidate − baseline from the block estimates of `value` in each run (Welch on the
+    /// two sets of K independent estimates, method `rqmc_welch`); None unless both runs
+    /// have blocks with values.
+    fn welch(
+        &self,
+        (a, va): (&Frame, &dyn Fn(usize) -> Option<f64>),
+        (b, vb): (&Frame, &dyn Fn(usize) -> Option<f64>),
+        confidence: f64,
+    ) -> Option<MeanDifference> {
+        let (ba, bb) = (self.a.as_ref()?, self.b.as_ref()?);
+        let ea = ba.estimates(&(0..a.rows()).collect::<Vec<_>>(), va)?;
+        let eb = bb.estimates(&(0..b.rows()).collect::<Vec<_>>(), vb)?;
+        let mut d = tether_stats::means::welch_difference(&eb, &ea, confidence).ok()?;
+        d.difference.method = "rqmc_welch";
+        Some(d)
     }
 }
 
 fn proportion_changes(a: &Frame, b: &Frame, tol: &Tolerances) -> Result<Vec<ProportionChange>> {
     let (oa, ob) = (a.outcome_of_rows(), b.outcome_of_rows());
-    let (na, nb) = (oa.len() as u64, ob.len() as u64);
+    let (ra, rb): (Vec<usize>, Vec<usize>) = ((0..oa.len()).collect(), (0..ob.len()).collect());
+    let blocks = RunBlocks::of(a, b)?;
     let mut names = super::summarize::outcomes_of(&[a, b]);
     names.push("not_completed".into());
     let pop = super::summarize::ALL_CASES.replace("the group", "the run");
     let mut out = Vec::new();
     for name in names {
-        let (ka, kb) = (count_in(&oa, &name), count_in(&ob, &name));
-        let (Some(pa), Some(pb)) = (proportion(ka, na, &pop), proportion(kb, nb, &pop)) else {
+        let is = |o: &String| {
+            if name == "not_completed" {
+                o != COMPLETED
+            } else {
+                *o == name
+            }
+        };
+        let (Some(pa), Some(pb)) = (
+            proportion_of(&ra, |r| is(&oa[r]), blocks.a.as_ref(), &pop),
+            proportion_of(&rb, |r| is(&ob[r]), blocks.b.as_ref(), &pop),
+        ) else {
             continue;
         };
         let c = tol.confidence;
-        let difference = tether_stats::proportions::newcombe_difference(kb, nb, ka, na, c)?;
-        let test = tether_stats::proportions::two_proportion_score_test(kb, nb, ka, na)?;
+        let ia = |r: usize| Some(f64::from(u8::from(is(&oa[r]))));
+        let ib = |r: usize| Some(f64::from(u8::from(is(&ob[r]))));
+        let (difference, test) = match blocks.welch((a, &ia), (b, &ib), c) {
+            Some(d) => (d.difference, d.test),
+            None => {
+                let (ka, kb) = (pa.count, pb.count);
+                let (na, nb) = (ra.len() as u64, rb.len() as u64);
+                (
+                    tether_stats::proportions::newcombe_difference(kb, nb, ka, na, c)?,
+                    tether_stats::proportions::two_proportion_score_test(kb, nb, ka, na)?,
+                )
+            }
+        };
         let tolerance = (name != COMPLETED)
             .then(|| Tolerances::lookup(&tol.proportion, &name))
             .flatten();
@@ -338,11 +386,39 @@ fn outside_band(lower: f64, upper: f64, band: f64) -> bool {
     lower > band || upper < -band
 }
 
+/// The means of an output in both runs and their difference.
+struct Means {
+    baseline: Option<Estimate>,
+    candidate: Option<Estimate>,
+    shift: Option<MeanDifference>,
+}
+
+/// Means over independent cases: Student t each, Welch for the difference.
+fn case_means(x: &[f64], y: &[f64], c: f64) -> Means {
+    Means {
+        baseline: tether_stats::means::student_t(x, c).ok(),
+        candidate: tether_stats::means::student_t(y, c).ok(),
+        shift: tether_stats::means::welch_difference(y, x, c).ok(),
+    }
+}
+
+/// The change over independent cases (the unit tests' entry point).
+#[cfg(test)]
 fn output_change(name: &str, x: &[f64], y: &[f64], tol: &Tolerances) -> OutputChange {
+    output_change_with(name, x, y, tol, case_means(x, y, tol.confidence))
+}
+
+/// The change of output `name` from the baseline values `x` to the candidate values `y`,
+/// with the means (and their difference) `m` as the design gives them.
+fn output_change_with(
+    name: &str,
+    x: &[f64],
+    y: &[f64],
+    tol: &Tolerances,
+    m: Means,
+) -> OutputChange {
     let c = tol.confidence;
-    let mean = |v: &[f64]| tether_stats::means::student_t(v, c).ok();
-    let welch = tether_stats::means::welch_difference(y, x, c).ok();
-    let (mb, mc) = (mean(x), mean(y));
+    let (welch, mb, mc) = (m.shift, m.baseline, m.candidate);
     let rel = match (&welch, &mb) {
         (Some(w), Some(m)) if m.estimate != 0.0 => Some(w.difference.estimate / m.estimate.abs()),
         _ => None,
@@ -407,7 +483,40 @@ fn output_change(name: &str, x: &[f64], y: &[f64], tol: &Tolerances) -> OutputCh
     }
 }
 
-fn output_changes(a: &Frame, b: &Frame, tol: &Tolerances) -> Vec<OutputChange> {
+/// The means of an output column (`ca` in run `a`, `cb` in `b`): RQMC intervals in a run with
+/// scramblings, the RQMC Welch difference when both have them, else over independent cases.
+fn design_means(
+    a: &Frame,
+    ca: &[Option<f64>],
+    b: &Frame,
+    cb: &[Option<f64>],
+    tol: &Tolerances,
+    blocks: &RunBlocks,
+) -> Means {
+    let c = tol.confidence;
+    let (x, y) = (values_where(ca, |_| true), values_where(cb, |_| true));
+    let mut m = case_means(&x, &y, c);
+    let rqmc = |f: &Frame, col: &[Option<f64>], bl: &Blocks| {
+        let rows: Vec<usize> = (0..f.rows()).collect();
+        intervals::mean(&rows, |r| col[r], Some(bl), c)
+            .ok()
+            .flatten()
+    };
+    if let Some(bl) = &blocks.a {
+        m.baseline = rqmc(a, ca, bl);
+    }
+    if let Some(bl) = &blocks.b {
+        m.candidate = rqmc(b, cb, bl);
+    }
+    if let Some(d) = blocks.welch((a, &|r| ca[r]), (b, &|r| cb[r]), c) {
+        m.shift = Some(d);
+    }
+    m
+}
+
+fn output_changes(a: &Frame, b: &Frame, tol: &Tolerances) -> Result<Vec<OutputChange>> {
+    let blocks = RunBlocks::of(a, b)?;
+    let blocks = &blocks;
     let all = super::summarize::outcomes_of(&[a, b]);
     let names: Vec<String> = a
         .outputs()
@@ -419,7 +528,8 @@ fn output_changes(a: &Frame, b: &Frame, tol: &Tolerances) -> Vec<OutputChange> {
         .map(|n| {
             let (ca, cb) = (a.output(n), b.output(n));
             let (x, y) = (values_where(&ca, |_| true), values_where(&cb, |_| true));
-            let mut c = output_change(n, &x, &y, tol);
+            let mut c =
+                output_change_with(n, &x, &y, tol, design_means(a, &ca, b, &cb, tol, blocks));
             c.population_baseline = population(&a.outcome_of_rows(), &ca, &all);
             c.population_candidate = population(&b.outcome_of_rows(), &cb, &all);
             c
@@ -441,7 +551,7 @@ fn output_changes(a: &Frame, b: &Frame, tol: &Tolerances) -> Vec<OutputChange> {
             ));
         }
     }
-    out
+    Ok(out)
 }
 
 /// Compares two loaded runs.
@@ -453,7 +563,7 @@ pub fn compare_tables(a: &Frame, b: &Frame, tol: &Tolerances) -> Result<Comparis
     let (proportions, outputs) = if identical {
         (Vec::new(), Vec::new())
     } else {
-        (proportion_changes(a, b, tol)?, output_changes(a, b, tol))
+        (proportion_changes(a, b, tol)?, output_changes(a, b, tol)?)
     };
     let mut regressions: Vec<String> = proportions
         .iter()

@@ -231,24 +231,7 @@ fn histogram(area: &Area, x_label: &str, series: &[Series], stacked: bool) -> Re
             .flat_map(|c| c.iter().copied())
             .fold(1.0, f64::max)
     };
-    let mut chart = ChartBuilder::on(area)
-        .margin(10)
-        .x_label_area_size(42)
-        .y_label_area_size(60)
-        .build_cartesian_2d(lo..hi, 0.0..top * 1.08)
-        .map_err(pe)?;
-    chart
-        .configure_mesh()
-        .x_desc(x_label)
-        .y_desc("cases per bin")
-        .x_label_formatter(&tick)
-        .y_label_formatter(&tick)
-        .x_labels(6)
-        .label_style((FAMILY, 13))
-        .axis_desc_style((FAMILY, 14))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(pe)?;
+    let mut chart = panel(area, (lo, hi), top * 1.08, x_label, "cases per bin")?;
     let mut base = vec![0.0; e.len() - 1];
     for (s, c) in series.iter().zip(&per) {
         let col = colour(s.colour);
@@ -285,11 +268,41 @@ fn histogram(area: &Area, x_label: &str, series: &[Series], stacked: bool) -> Re
     legend(&mut chart)
 }
 
-type Chart<'a, 'b> = ChartContext<
+/// A chart with real axes drawn into a PNG.
+pub type Chart<'a, 'b> = ChartContext<
     'a,
     BitMapBackend<'b>,
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
+
+/// A distribution panel over x in `lo..hi` and y in `0..top`, with its mesh and axis labels.
+fn panel<'a, 'b>(
+    area: &'a Area<'b>,
+    (lo, hi): (f64, f64),
+    top: f64,
+    x_label: &str,
+    y_label: &str,
+) -> Result<Chart<'a, 'b>> {
+    let mut chart = ChartBuilder::on(area)
+        .margin(10)
+        .x_label_area_size(42)
+        .y_label_area_size(60)
+        .build_cartesian_2d(lo..hi, 0.0..top)
+        .map_err(pe)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .x_labels(6)
+        .label_style((FAMILY, 13))
+        .axis_desc_style((FAMILY, 14))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(pe)?;
+    Ok(chart)
+}
 
 /// A line with dash pattern by series index (solid, dashed, dotted, long dash, …).
 fn line<'a, 'b>(
@@ -323,12 +336,26 @@ fn legend<'a, 'b>(chart: &mut Chart<'a, 'b>) -> Result<()>
 where
     'b: 'a,
 {
+    draw_legend(chart, SeriesLabelPosition::UpperLeft, 13, 0.85)
+}
+
+/// The series legend of every tether figure: a framed box at `position`, labels in the
+/// embedded font at `font` px, the background white at `opacity`.
+pub fn draw_legend<'a, 'b>(
+    chart: &mut Chart<'a, 'b>,
+    position: SeriesLabelPosition,
+    font: u32,
+    opacity: f64,
+) -> Result<()>
+where
+    'b: 'a,
+{
     chart
         .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
+        .background_style(WHITE.mix(opacity))
         .border_style(BLACK)
-        .label_font((FAMILY, 13))
-        .position(SeriesLabelPosition::UpperLeft)
+        .label_font((FAMILY, font))
+        .position(position)
         .draw()
         .map_err(pe)
 }
@@ -337,24 +364,7 @@ where
 fn ecdf(area: &Area, x_label: &str, series: &[Series], extra: &[Series]) -> Result<()> {
     let all: Vec<&Series> = series.iter().chain(extra).collect();
     let (lo, hi) = range_of(all.iter().flat_map(|s| s.values.iter()));
-    let mut chart = ChartBuilder::on(area)
-        .margin(10)
-        .x_label_area_size(42)
-        .y_label_area_size(60)
-        .build_cartesian_2d(lo..hi, 0.0..1.0)
-        .map_err(pe)?;
-    chart
-        .configure_mesh()
-        .x_desc(x_label)
-        .y_desc("fraction of cases <= x [-]")
-        .x_label_formatter(&tick)
-        .y_label_formatter(&tick)
-        .x_labels(6)
-        .label_style((FAMILY, 13))
-        .axis_desc_style((FAMILY, 14))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(pe)?;
+    let mut chart = panel(area, (lo, hi), 1.0, x_label, "fraction of cases <= x [-]")?;
     for s in &all {
         if s.values.is_empty() {
             continue;

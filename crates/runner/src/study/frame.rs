@@ -68,6 +68,7 @@ impl Frame {
     pub fn load_allowing(dir: &Path, allow_incomplete: bool) -> Result<Frame> {
         // Foreign, duplicate, corrupt or missing parts are refused with a message naming the file.
         let verified = super::integrity::open_verified(dir, allow_incomplete)?;
+        warn_incomplete(&verified);
         let no_cases = || -> anyhow::Error {
             InputError(format!(
                 "{}: no cases/part-*.parquet: not a study dataset (or nothing finished yet)",
@@ -285,6 +286,20 @@ impl Frame {
     }
 }
 
+/// Warns on standard error when a verified dataset has parts missing (it was opened with
+/// `--allow-incomplete`).
+pub fn warn_incomplete(d: &super::integrity::VerifiedDataset) {
+    if d.missing > 0 {
+        eprintln!(
+            "warning: {}: incomplete: {} of {} cases on disk ({} parts missing)",
+            d.layout.root.display(),
+            d.rows(),
+            d.study.total(),
+            d.missing
+        );
+    }
+}
+
 /// The column names and case rows (sorted) of the part files, adding their metadata to `meta`.
 fn read_rows(
     parts: &[(u64, PathBuf)],
@@ -295,12 +310,7 @@ fn read_rows(
     for (_, path) in parts {
         add_part_metadata(path, meta)?;
         for b in dataset::read_file(path, None)? {
-            let these: Vec<String> = b
-                .schema()
-                .fields()
-                .iter()
-                .map(|f| f.name().clone())
-                .collect();
+            let these = column_names(&b);
             if names.is_empty() {
                 names = these;
             } else if names != these {
@@ -315,6 +325,15 @@ fn read_rows(
     }
     rows.sort();
     Ok((names, rows))
+}
+
+/// The column names of a record batch, in schema order.
+pub fn column_names(b: &arrow_array::RecordBatch) -> Vec<String> {
+    b.schema()
+        .fields()
+        .iter()
+        .map(|f| f.name().clone())
+        .collect()
 }
 
 /// Rows to columns.

@@ -96,13 +96,7 @@ type HistoryRow = (
 /// The history row of a run: text columns and real columns.
 fn history_row(t: &Frame, run: &str, baseline: Option<&str>, verdict: &str) -> Result<HistoryRow> {
     let p = &t.provenance;
-    let rows: Vec<usize> = (0..t.rows()).collect();
-    let headline: Vec<String> = HEADLINE_OUTPUTS
-        .iter()
-        .map(|s| s.to_string())
-        .filter(|c| t.outputs().contains(c))
-        .collect();
-    let g = summarize::summarize_rows(t, &rows, &headline, false)?;
+    let g = summarize::headline_summary(t)?;
     let text = vec![
         ("run".to_string(), Some(run.to_string())),
         ("started_utc".into(), p.started_utc.clone()),

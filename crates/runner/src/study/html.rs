@@ -448,13 +448,7 @@ pub fn write_report(dir: &Path, out: &Path, thumbnail: Option<&Path>) -> Result<
     }
     std::fs::create_dir_all(&tmp).with_context(|| format!("{}: cannot create", tmp.display()))?;
     let outcomes = t.outcomes();
-    let rows: Vec<usize> = (0..t.rows()).collect();
-    let headline: Vec<String> = HEADLINE_OUTPUTS
-        .iter()
-        .map(|s| s.to_string())
-        .filter(|c| t.outputs().contains(c))
-        .collect();
-    let g = summarize::summarize_rows(&t, &rows, &headline, false)?;
+    let g = summarize::headline_summary(&t)?;
     let name = esc(&t.provenance.study);
     let mut html = format!("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>tether study report: {name}</title><style>{STYLE}</style></head><body>\n<h1>Study <code>{name}</code>: {} cases</h1>\n", t.rows());
     if let Some(s) = &t.study {

@@ -73,7 +73,17 @@ impl Blocks {
     }
 
     /// The mean of `value` over the rows of each block among `rows` (rows without a value
-    /// left out), and the number of values; None when a block has none.
+    /// left out): the K independent block estimates; None when a block has no value.
+    pub fn estimates(
+        &self,
+        rows: &[usize],
+        value: impl Fn(usize) -> Option<f64>,
+    ) -> Option<Vec<f64>> {
+        self.block_means(rows, value).map(|(m, _)| m)
+    }
+
+    /// The block means of `value` over `rows` and the number of values; None when a block
+    /// has none.
     fn block_means(
         &self,
         rows: &[usize],
@@ -291,5 +301,165 @@ mod tests {
         assert!(design_note("latin_hypercube", None)
             .unwrap()
             .contains("conservative"));
+    }
+}
+
+/// The analysis commands on a synthetic dataset with four scramblings.
+#[cfg(test)]
+mod commands {
+    use super::*;
+    use crate::study::{compare, envelope, rank, summarize};
+
+    /// 4 scramblings × 8 rows, one sweep cell. Not completed ("slack") per block: rows 0 |
+    /// 8, 9 | none | 24; the impulse of a completed row is 100·(block + 1) + replicate within
+    /// the block, so the block means of the completed rows are known exactly.
+    fn scrambled() -> Frame {
+        let slack = [0, 8, 9, 24];
+        let rows = 0..32u64;
+        let u = |f: fn(u64) -> u64| rows.clone().map(|r| Cell::U(f(r))).collect::<Vec<_>>();
+        let outcome = rows
+            .clone()
+            .map(|r| {
+                let o = if slack.contains(&r) {
+                    "slack"
+                } else {
+                    "completed"
+                };
+                Cell::S(o.into())
+            })
+            .collect();
+        let impulse = rows
+            .clone()
+            .map(|r| Cell::F((100.0 * (r / 8 + 1) as f64 + (r % 8) as f64).to_bits()))
+            .collect();
+        let x = rows
+            .clone()
+            .map(|r| Cell::F((r as f64 / 32.0).to_bits()))
+            .collect();
+        Frame::from_columns(
+            [
+                "case_id",
+                "cell_id",
+                "replicate",
+                "scrambling",
+                "x",
+                "outcome",
+                "total_impulse_n_s",
+            ]
+            .map(String::from)
+            .to_vec(),
+            vec![
+                u(|r| r),
+                u(|_| 0),
+                u(|r| r),
+                u(|r| r / 8),
+                x,
+                outcome,
+                impulse,
+            ],
+        )
+    }
+
+    /// t(0.975, 3) (t table).
+    const T3: f64 = 3.182_446;
+
+    #[test]
+    fn summarize_gives_rqmc_intervals_over_the_block_estimates() {
+        let f = scrambled();
+        let rows: Vec<usize> = (0..32).collect();
+        let g = summarize::summarize_rows(&f, &rows, &["total_impulse_n_s".into()], false).unwrap();
+        // Block fractions 1/8, 2/8, 0, 1/8: mean 0.125, sd sqrt(2·0.125²/3) = 0.1020621.
+        let p = g.not_completed.as_ref().unwrap();
+        assert_eq!((p.count, p.estimate.n, p.blocks), (4, 32, Some(4)));
+        assert_eq!(p.estimate.method, RQMC_METHOD);
+        assert!((p.estimate.estimate - 0.125).abs() < 1e-15);
+        assert!((p.estimate.half_width() - T3 * 0.102_062_1 / 2.0).abs() < 1e-6);
+        assert!(
+            p.population.contains("4 independent scramblings"),
+            "{}",
+            p.population
+        );
+        // Completed impulses (the retrieval outputs count completed cases only): block 0 rows
+        // 1..=7 → 101..=107, mean 104; block 1 rows 10..=15 → 202..=207, mean 204.5; block 2 →
+        // 303.5; block 3 rows 25..=31 → 404. Mean of the block means 254 (the pooled mean of
+        // the 28 values, 257.54, is not the RQMC estimate).
+        let m = g.outputs["total_impulse_n_s"].mean.unwrap();
+        assert_eq!(m.method, RQMC_METHOD);
+        assert_eq!(m.n, 28);
+        assert!((m.estimate - 254.0).abs() < 1e-12);
+        let bm = [104.0, 204.5, 303.5, 404.0];
+        let sd = (bm.iter().map(|v| (v - 254.0_f64).powi(2)).sum::<f64>() / 3.0).sqrt();
+        assert!((m.half_width() - T3 * sd / 2.0).abs() < 1e-3);
+        let json = serde_json::to_string(&g).unwrap();
+        assert!(json.contains("\"method\":\"rqmc_student_t\""), "{json}");
+        let note = summarize::design_note(&f).unwrap().unwrap();
+        assert!(note.contains("4 independent scramblings"), "{note}");
+    }
+
+    #[test]
+    fn rank_and_envelope_use_the_block_estimates() {
+        let f = scrambled();
+        let args = rank::RankArgs {
+            dir: "x".into(),
+            minimize: Some("mean(total_impulse_n_s)".into()),
+            maximize: None,
+            subject_to: vec!["P(not completed) <= 0.5".into()],
+            confidence: 0.95,
+            baseline: None,
+            json: true,
+            figure: None,
+            x: None,
+            y: None,
+            top: None,
+        };
+        let r = rank::rank(&f, &args).unwrap();
+        let cell = &r.cells[0];
+        // rank's mean(column) is over every row with a value: block means 103.5 … 403.5.
+        assert_eq!(cell.objective.unwrap().method, RQMC_METHOD);
+        assert!((cell.objective.unwrap().estimate - 253.5).abs() < 1e-12);
+        // One-sided 95 % upper bound: 0.125 + t(0.95, 3)·se, t(0.95, 3) = 2.353363 (t table).
+        let j = &cell.constraints[0];
+        assert_eq!(j.method, "rqmc_student_t_one_sided");
+        assert!(
+            (j.upper - (0.125 + 2.353_363 * 0.051_031_0)).abs() < 1e-6,
+            "{j:?}"
+        );
+        assert_eq!(j.verdict, tether_stats::planning::Verdict::Feasible);
+        assert!(r.design_note.is_some());
+        let e = envelope::envelope(
+            &f,
+            &envelope::EnvelopeArgs {
+                dir: "x".into(),
+                x: "x".into(),
+                y: None,
+                bins: Some(1),
+                event: "not completed".into(),
+                mean: None,
+                filter: None,
+                confidence: 0.95,
+                json: true,
+                figure: None,
+            },
+        )
+        .unwrap();
+        assert_eq!(e.bins[0].probability.unwrap().method, RQMC_METHOD);
+        assert!((e.bins[0].probability.unwrap().estimate - 0.125).abs() < 1e-15);
+    }
+
+    #[test]
+    fn compare_differences_block_estimates_of_two_scrambled_runs() {
+        let (a, b) = (scrambled(), scrambled());
+        let c = compare::compare_tables(&a, &b, &compare::Tolerances::default()).unwrap();
+        let nc = c
+            .proportions
+            .iter()
+            .find(|p| p.outcome == "not_completed")
+            .unwrap();
+        assert_eq!(nc.baseline.estimate.method, RQMC_METHOD);
+        assert_eq!(nc.difference.method, "rqmc_welch");
+        assert_eq!(nc.difference.estimate, 0.0);
+        let o = &c.outputs[0];
+        assert_eq!(o.mean_baseline.unwrap().method, RQMC_METHOD);
+        assert_eq!(o.mean_shift.unwrap().method, "rqmc_welch");
     }
 }

@@ -212,49 +212,7 @@ fn load(spec: Option<&std::path::Path>) -> anyhow::Result<Study> {
 /// Runs a study subcommand.
 pub fn run(cmd: StudyCmd) -> anyhow::Result<()> {
     match cmd {
-        StudyCmd::Run(a) => {
-            let study = load(a.spec.as_deref())?;
-            if !a.quiet {
-                for w in study.warnings() {
-                    eprintln!("warning: {w}");
-                }
-            }
-            let threads = threads(a.threads, &|k| std::env::var(k).ok())?;
-            let shard = match a.shard.as_deref() {
-                Some(s) => Some(exec::Shard::parse(s, "--shard")?),
-                None => None,
-            };
-            let out = match &a.history {
-                Some(h) => history::new_run_dir(h)?,
-                None => a
-                    .out
-                    .clone()
-                    .unwrap_or_else(|| PathBuf::from("runs").join(study.name())),
-            };
-            exec::run_study(
-                &study,
-                &exec::RunConfig {
-                    out: out.clone(),
-                    threads,
-                    shard,
-                    resume: a.resume,
-                    force: a.force,
-                    quiet: a.quiet,
-                },
-            )?;
-            if let Some(h) = &a.history {
-                if history::record(h, &out, a.quiet)? {
-                    return Err(Regression(format!(
-                        "{}: tonight's run regressed against the previous one (see its compare.json)",
-                        out.display()
-                    ))
-                    .into());
-                }
-            } else if shard.is_none() && !a.quiet {
-                html::write_and_announce(&out)?;
-            }
-            Ok(())
-        }
+        StudyCmd::Run(a) => run_cmd(&a),
         StudyCmd::Check { spec, pilot } => {
             let s = Study::from_file(&spec)?;
             for w in s.warnings() {
@@ -263,11 +221,7 @@ pub fn run(cmd: StudyCmd) -> anyhow::Result<()> {
             crate::out!("{}", plan::report(&s, &spec.display().to_string(), pilot)?);
             Ok(())
         }
-        StudyCmd::Summarize(a) => {
-            let d = integrity::open_verified(&a.dir, a.allow_incomplete)?;
-            warn_incomplete(&d);
-            summarize::run(&a)
-        }
+        StudyCmd::Summarize(a) => summarize::run(&a),
         StudyCmd::Rank(a) => rank::run(&a),
         StudyCmd::Envelope(a) => envelope::run(&a),
         StudyCmd::Sensitivity(a) => sensitivity::run(&a),
@@ -288,7 +242,7 @@ pub fn run(cmd: StudyCmd) -> anyhow::Result<()> {
             allow_incomplete,
         } => {
             let d = integrity::open_verified(&dir, allow_incomplete)?;
-            warn_incomplete(&d);
+            frame::warn_incomplete(&d);
             rerun::run(&dir, case, trajectory.as_deref())
         }
         StudyCmd::Status { dir, json } => status::run(&dir, json),
@@ -296,16 +250,50 @@ pub fn run(cmd: StudyCmd) -> anyhow::Result<()> {
     }
 }
 
-fn warn_incomplete(d: &integrity::VerifiedDataset) {
-    if d.missing > 0 {
-        eprintln!(
-            "warning: {}: incomplete: {} of {} cases on disk ({} parts missing)",
-            d.layout.root.display(),
-            d.rows(),
-            d.study.total(),
-            d.missing
-        );
+/// `tether study run`: runs the study into its directory, then records it in the history
+/// (a regression is an error) or writes the report.
+fn run_cmd(a: &RunArgs) -> anyhow::Result<()> {
+    let study = load(a.spec.as_deref())?;
+    if !a.quiet {
+        for w in study.warnings() {
+            eprintln!("warning: {w}");
+        }
     }
+    let threads = threads(a.threads, &|k| std::env::var(k).ok())?;
+    let shard = match a.shard.as_deref() {
+        Some(s) => Some(exec::Shard::parse(s, "--shard")?),
+        None => None,
+    };
+    let out = match &a.history {
+        Some(h) => history::new_run_dir(h)?,
+        None => a
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("runs").join(study.name())),
+    };
+    exec::run_study(
+        &study,
+        &exec::RunConfig {
+            out: out.clone(),
+            threads,
+            shard,
+            resume: a.resume,
+            force: a.force,
+            quiet: a.quiet,
+        },
+    )?;
+    if let Some(h) = &a.history {
+        if history::record(h, &out, a.quiet)? {
+            return Err(Regression(format!(
+                "{}: tonight's run regressed against the previous one (see its compare.json)",
+                out.display()
+            ))
+            .into());
+        }
+    } else if shard.is_none() && !a.quiet {
+        html::write_and_announce(&out)?;
+    }
+    Ok(())
 }
 
 /// The CPUs this process may use: `std::thread::available_parallelism` honours the CPU

@@ -4,10 +4,9 @@
 //! grey scale: the heat-map palette is monotone in lightness (dark = high), marks are glyphs
 //! (× infeasible, ? undecided, a frame around the best) and bar series differ in shade and outline.
 
-use crate::paper::{FAMILY, FONT};
+use crate::paper::FAMILY;
 use anyhow::{anyhow, Result};
 use plotters::prelude::*;
-use plotters::style::FontStyle;
 use std::path::Path;
 
 /// How a point or cell is marked.
@@ -30,11 +29,6 @@ pub type Point = (f64, f64, f64, f64, Mark);
 
 fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
     anyhow!("plotting: {e}")
-}
-
-fn register() -> Result<()> {
-    plotters::style::register_font(FAMILY, FontStyle::Normal, FONT)
-        .map_err(|_| anyhow!("the embedded font cannot be parsed"))
 }
 
 /// A lightness-monotone palette (dark blue → light yellow, like cividis), t in [0, 1]; high
@@ -77,7 +71,7 @@ pub fn curve(
     points: &[Point],
     band: bool,
 ) -> Result<()> {
-    register()?;
+    super::figures::register_font()?;
     let root = BitMapBackend::new(path, (960, 640)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let root = root.titled(title, (FAMILY, 22).into_font()).map_err(err)?;
@@ -143,20 +137,28 @@ type Chart<'a, 'b> = ChartContext<
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
 
+/// `label` centred on `at`, in the embedded font at `size` px and colour `ink`.
+fn centred(
+    label: String,
+    at: (f64, f64),
+    size: u32,
+    ink: RGBColor,
+) -> Text<'static, (f64, f64), String> {
+    Text::new(
+        label,
+        at,
+        (FAMILY, size)
+            .into_font()
+            .color(&ink)
+            .pos(plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Center,
+                plotters::style::text_anchor::VPos::Center,
+            )),
+    )
+}
+
 fn draw_mark(chart: &mut Chart<'_, '_>, x: f64, y: f64, m: Mark) -> Result<()> {
-    let text = |s: &str| {
-        Text::new(
-            s.to_string(),
-            (x, y),
-            (FAMILY, 22)
-                .into_font()
-                .color(&BLACK)
-                .pos(plotters::style::text_anchor::Pos::new(
-                    plotters::style::text_anchor::HPos::Center,
-                    plotters::style::text_anchor::VPos::Center,
-                )),
-        )
-    };
+    let text = |s: &str| centred(s.to_string(), (x, y), 22, BLACK);
     match m {
         Mark::Plain => chart
             .draw_series(std::iter::once(Circle::new((x, y), 4, BLACK.filled())))
@@ -200,7 +202,7 @@ pub struct Heat<'a> {
 
 /// Draws a [`Heat`] map.
 pub fn heatmap(path: &Path, h: &Heat<'_>) -> Result<()> {
-    register()?;
+    super::figures::register_font()?;
     let root = BitMapBackend::new(path, (1040, 760)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let root = root
@@ -208,19 +210,7 @@ pub fn heatmap(path: &Path, h: &Heat<'_>) -> Result<()> {
         .map_err(err)?;
     let (main, bar) = root.split_horizontally(900);
     let (nx, ny) = (h.x_ticks.len(), h.y_ticks.len());
-    let (vmin, vmax) = h
-        .values
-        .iter()
-        .flatten()
-        .flatten()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(*v), b.max(*v))
-        });
-    let (vmin, vmax) = if vmin.is_finite() {
-        (vmin, vmax.max(vmin + 1e-300))
-    } else {
-        (0.0, 1.0)
-    };
+    let (vmin, vmax) = value_range(h);
     let norm = |v: f64| {
         if vmax > vmin {
             (v - vmin) / (vmax - vmin)
@@ -251,61 +241,80 @@ pub fn heatmap(path: &Path, h: &Heat<'_>) -> Result<()> {
         .map_err(err)?;
     for iy in 0..ny {
         for ix in 0..nx {
-            let v = h.values.get(iy).and_then(|r| r.get(ix)).copied().flatten();
-            let fill = v.map_or(WHITE, |v| shade(norm(v)));
-            let (x, y) = (ix as f64, iy as f64);
-            chart
-                .draw_series(std::iter::once(Rectangle::new(
-                    [(x, y), (x + 1.0, y + 1.0)],
-                    fill.filled(),
-                )))
-                .map_err(err)?;
-            let dark = v.is_some_and(|v| norm(v) > 0.5);
-            let ink = if dark { WHITE } else { BLACK };
-            let mark = h
-                .marks
-                .get(iy)
-                .and_then(|r| r.get(ix))
-                .copied()
-                .unwrap_or(Mark::Plain);
-            let note = h
-                .notes
-                .get(iy)
-                .and_then(|r| r.get(ix))
-                .cloned()
-                .unwrap_or_default();
-            let glyph = match mark {
-                Mark::Undecided => "? ",
-                Mark::Infeasible => "× ",
-                _ => "",
-            };
-            let label = format!("{glyph}{note}");
-            if !label.trim().is_empty() {
-                chart
-                    .draw_series(std::iter::once(Text::new(
-                        label,
-                        (x + 0.5, y + 0.5),
-                        (FAMILY, 13).into_font().color(&ink).pos(
-                            plotters::style::text_anchor::Pos::new(
-                                plotters::style::text_anchor::HPos::Center,
-                                plotters::style::text_anchor::VPos::Center,
-                            ),
-                        ),
-                    )))
-                    .map_err(err)?;
-            }
-            if mark == Mark::Best {
-                chart
-                    .draw_series(std::iter::once(Rectangle::new(
-                        [(x + 0.03, y + 0.03), (x + 0.97, y + 0.97)],
-                        ink.stroke_width(3),
-                    )))
-                    .map_err(err)?;
-            }
+            draw_cell(&mut chart, h, (ix, iy), &norm)?;
         }
     }
     colour_bar(&bar, vmin, vmax, h.value_label)?;
     root.present().map_err(err)?;
+    Ok(())
+}
+
+/// The range of the map's values ([0, 1] when there are none; never empty).
+fn value_range(h: &Heat<'_>) -> (f64, f64) {
+    let (vmin, vmax) = h
+        .values
+        .iter()
+        .flatten()
+        .flatten()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(*v), b.max(*v))
+        });
+    if vmin.is_finite() {
+        (vmin, vmax.max(vmin + 1e-300))
+    } else {
+        (0.0, 1.0)
+    }
+}
+
+/// One cell of the map: its shade, its glyph and note, and the frame of the best cell.
+fn draw_cell(
+    chart: &mut Chart<'_, '_>,
+    h: &Heat<'_>,
+    (ix, iy): (usize, usize),
+    norm: &dyn Fn(f64) -> f64,
+) -> Result<()> {
+    let v = h.values.get(iy).and_then(|r| r.get(ix)).copied().flatten();
+    let fill = v.map_or(WHITE, |v| shade(norm(v)));
+    let (x, y) = (ix as f64, iy as f64);
+    chart
+        .draw_series(std::iter::once(Rectangle::new(
+            [(x, y), (x + 1.0, y + 1.0)],
+            fill.filled(),
+        )))
+        .map_err(err)?;
+    let dark = v.is_some_and(|v| norm(v) > 0.5);
+    let ink = if dark { WHITE } else { BLACK };
+    let mark = h
+        .marks
+        .get(iy)
+        .and_then(|r| r.get(ix))
+        .copied()
+        .unwrap_or(Mark::Plain);
+    let note = h
+        .notes
+        .get(iy)
+        .and_then(|r| r.get(ix))
+        .cloned()
+        .unwrap_or_default();
+    let glyph = match mark {
+        Mark::Undecided => "? ",
+        Mark::Infeasible => "× ",
+        _ => "",
+    };
+    let label = format!("{glyph}{note}");
+    if !label.trim().is_empty() {
+        chart
+            .draw_series(std::iter::once(centred(label, (x + 0.5, y + 0.5), 13, ink)))
+            .map_err(err)?;
+    }
+    if mark == Mark::Best {
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(x + 0.03, y + 0.03), (x + 0.97, y + 0.97)],
+                ink.stroke_width(3),
+            )))
+            .map_err(err)?;
+    }
     Ok(())
 }
 
@@ -376,7 +385,7 @@ pub fn bars(
     groups: &[String],
     series: &[BarSeries],
 ) -> Result<()> {
-    register()?;
+    super::figures::register_font()?;
     let root = BitMapBackend::new(path, (1040, 640)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let root = root.titled(title, (FAMILY, 22).into_font()).map_err(err)?;
@@ -437,14 +446,7 @@ pub fn bars(
             )
             .map_err(err)?;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .label_font((FAMILY, 15))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(err)?;
+    super::figures::draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 15, 0.9)?;
     root.present().map_err(err)?;
     Ok(())
 }

@@ -245,21 +245,29 @@ pub fn run(a: &SensitivityArgs) -> Result<()> {
             crate::outln!("  note: {n}");
         }
     }
-    if let Some(p) = &a.figure {
+    print_figure_line(a.figure.as_deref())?;
+    Ok(())
+}
+
+/// The `figure:` line after the text output, when a figure was written.
+fn print_figure_line(figure: Option<&std::path::Path>) -> Result<()> {
+    if let Some(p) = figure {
         crate::outln!("\nfigure: {}", p.display());
     }
     Ok(())
+}
+
+/// The last part of each dotted key (the bar-chart group labels).
+fn short_names<'a>(keys: impl Iterator<Item = &'a str>) -> Vec<String> {
+    keys.map(|k| k.rsplit('.').next().unwrap_or(k).to_string())
+        .collect()
 }
 
 fn figure(res: &[OutputSensitivity], path: &std::path::Path) -> Result<()> {
     let Some(first) = res.first() else {
         return Ok(());
     };
-    let groups: Vec<String> = first
-        .inputs
-        .iter()
-        .map(|e| e.input.rsplit('.').next().unwrap_or(&e.input).to_string())
-        .collect();
+    let groups = short_names(first.inputs.iter().map(|e| e.input.as_str()));
     let shades = [
         RGBColor(40, 40, 40),
         RGBColor(140, 140, 140),
@@ -375,9 +383,7 @@ fn run_sobol(f: &Frame, a: &SensitivityArgs) -> Result<()> {
     for n in &notes {
         crate::outln!("note: {n}");
     }
-    if let Some(p) = &a.figure {
-        crate::outln!("\nfigure: {}", p.display());
-    }
+    print_figure_line(a.figure.as_deref())?;
     Ok(())
 }
 
@@ -385,11 +391,7 @@ fn sobol_figure(all: &[CellSobol], path: &std::path::Path) -> Result<()> {
     let Some(first) = all.first() else {
         return Ok(());
     };
-    let groups: Vec<String> = first
-        .indices
-        .iter()
-        .map(|(k, _)| k.rsplit('.').next().unwrap_or(k).to_string())
-        .collect();
+    let groups = short_names(first.indices.iter().map(|(k, _)| k.as_str()));
     let shades = [
         RGBColor(40, 40, 40),
         RGBColor(200, 200, 200),

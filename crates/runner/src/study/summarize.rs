@@ -11,6 +11,10 @@
 //!   with the least n that would make it so.
 //! - Each output's statistics are over the cases where it has a value; the population is
 //!   named (e.g. "completed cases only" for the retrieval time).
+//! - Designs ([`super::intervals`]): a dataset with K ≥ 2 Sobol' scramblings gets
+//!   randomised-QMC intervals of its probabilities and means (`rqmc_student_t`, over the K
+//!   block estimates); Latin-hypercube and single-scrambling Sobol' datasets carry a note on
+//!   what their intervals mean (table and JSON; not CSV or Markdown).
 //!
 //! Groups: `--by` takes several keys (`cell`, a column or a dotted parameter key); `--bins
 //! KEY=N` bins a continuous key into N equal-width bins over its range, `--bins KEY=a,b,c`
@@ -233,6 +237,19 @@ pub fn summarize_rows(
         slack,
         outputs: stats,
     })
+}
+
+/// The whole frame as one group, summarising the headline outputs it has (the report's and
+/// the history's summary).
+pub fn headline_summary(t: &Frame) -> Result<GroupSummary> {
+    let rows: Vec<usize> = (0..t.rows()).collect();
+    let present = t.outputs();
+    let headline: Vec<String> = HEADLINE_OUTPUTS
+        .iter()
+        .map(|s| s.to_string())
+        .filter(|c| present.contains(c))
+        .collect();
+    summarize_rows(t, &rows, &headline, false)
 }
 
 /// Edges of a binned key over its values.
