@@ -13,7 +13,7 @@
 //! interval is a rough guide only.
 
 use super::expr::parse_event;
-use super::frame::{labelled, Frame};
+use super::frame::{labelled, Frame, RowArgs};
 use super::intervals::{self, Blocks};
 use super::plot::{self, Heat, Mark};
 use super::rank::sig;
@@ -43,15 +43,9 @@ pub struct EnvelopeArgs {
     /// Also the conditional mean of this output column per bin.
     #[arg(long, value_name = "COLUMN")]
     pub mean: Option<String>,
-    /// Keep only rows with this event (e.g. one value of a swept key).
-    #[arg(long, value_name = "EVENT")]
-    pub filter: Option<String>,
-    /// Confidence level of the intervals.
-    #[arg(long, default_value_t = 0.95)]
-    pub confidence: f64,
-    /// Print JSON.
-    #[arg(long)]
-    pub json: bool,
+    /// Row filter, confidence level, JSON.
+    #[command(flatten)]
+    pub rows: RowArgs,
     /// Write the figure (PNG).
     #[arg(long, value_name = "FILE.png")]
     pub figure: Option<PathBuf>,
@@ -180,13 +174,7 @@ pub struct Envelope {
 
 /// The number of bins per axis after checking the confidence level and the bin count.
 fn bins_of(a: &EnvelopeArgs) -> Result<usize> {
-    if !(a.confidence > 0.0 && a.confidence < 1.0) {
-        return Err(InputError(format!(
-            "--confidence {}: expected a level in (0, 1)",
-            a.confidence
-        ))
-        .into());
-    }
+    a.rows.check()?;
     let bins = a.bins.unwrap_or(if a.y.is_some() { 8 } else { 10 });
     if !(1..=200).contains(&bins) {
         return Err(InputError(format!("--bins {bins}: expected 1 to 200")).into());
@@ -208,10 +196,7 @@ pub fn envelope(f: &Frame, a: &EnvelopeArgs) -> Result<Envelope> {
     let bins = bins_of(a)?;
     let mut notes = Vec::new();
     let event = parse_event(&a.event)?.mask(f, &mut notes)?;
-    let keep = match &a.filter {
-        Some(t) => parse_event(t)?.mask(f, &mut notes)?,
-        None => vec![true; f.rows()],
-    };
+    let keep = a.rows.keep(f, &mut notes)?;
     let c = Columns {
         event,
         xs: f.numeric(&a.x)?,
@@ -240,14 +225,14 @@ pub fn envelope(f: &Frame, a: &EnvelopeArgs) -> Result<Envelope> {
     let out = members(&rows, &c, &x, y.as_ref())
         .iter()
         .enumerate()
-        .map(|(j, m)| bin_stats(j, m, &c, &x, y.as_ref(), a.confidence))
+        .map(|(j, m)| bin_stats(j, m, &c, &x, y.as_ref(), a.rows.confidence))
         .collect::<Result<Vec<_>>>()?;
     if let Some(s) = &f.study {
         notes.push(design_note(s.design().as_str(), c.blocks.as_ref()));
     }
     Ok(Envelope {
         event: a.event.clone(),
-        filter: a.filter.clone(),
+        filter: a.rows.filter.clone(),
         rows: rows.len(),
         x,
         y,
@@ -332,11 +317,11 @@ pub fn run(a: &EnvelopeArgs) -> Result<()> {
     if let Some(p) = &a.figure {
         figure(&e, p)?;
     }
-    if a.json {
+    if a.rows.json {
         crate::outln!("{}", serde_json::to_string_pretty(&e)?);
         return Ok(());
     }
-    crate::out!("{}", text(&e, a.confidence));
+    crate::out!("{}", text(&e, a.rows.confidence));
     if let Some(p) = &a.figure {
         crate::outln!("figure: {}", p.display());
     }

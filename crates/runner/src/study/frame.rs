@@ -286,6 +286,44 @@ impl Frame {
     }
 }
 
+/// The row filter, confidence level and JSON switch of the commands that map or correlate
+/// rows (`envelope`, `sensitivity`).
+#[derive(Debug, Clone, clap::Args)]
+pub struct RowArgs {
+    /// Keep only rows with this event (e.g. one value of a swept key).
+    #[arg(long, value_name = "EVENT")]
+    pub filter: Option<String>,
+    /// Confidence level of the intervals.
+    #[arg(long, default_value_t = 0.95)]
+    pub confidence: f64,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl RowArgs {
+    /// An error unless the confidence level is in (0, 1).
+    pub fn check(&self) -> Result<()> {
+        if self.confidence > 0.0 && self.confidence < 1.0 {
+            return Ok(());
+        }
+        Err(InputError(format!(
+            "--confidence {}: expected a level in (0, 1)",
+            self.confidence
+        ))
+        .into())
+    }
+
+    /// The rows of `f` that pass `--filter` (every row without one); warnings of the event
+    /// language go to `warn`.
+    pub fn keep(&self, f: &Frame, warn: &mut Vec<String>) -> Result<Vec<bool>> {
+        match &self.filter {
+            Some(t) => super::expr::parse_event(t)?.mask(f, warn),
+            None => Ok(vec![true; f.rows()]),
+        }
+    }
+}
+
 /// Warns on standard error when a verified dataset has parts missing (it was opened with
 /// `--allow-incomplete`).
 pub fn warn_incomplete(d: &super::integrity::VerifiedDataset) {

@@ -435,9 +435,11 @@ mod commands {
                 bins: Some(1),
                 event: "not completed".into(),
                 mean: None,
-                filter: None,
-                confidence: 0.95,
-                json: true,
+                rows: crate::study::frame::RowArgs {
+                    filter: None,
+                    confidence: 0.95,
+                    json: true,
+                },
                 figure: None,
             },
         )

@@ -14,7 +14,7 @@
 
 use super::design::Design;
 use super::expr::parse_event;
-use super::frame::Frame;
+use super::frame::{Frame, RowArgs};
 use super::plot::{self, BarSeries};
 use super::spec::column_name;
 use crate::InputError;
@@ -33,15 +33,9 @@ pub struct SensitivityArgs {
     /// `not completed`.
     #[arg(long = "output", value_name = "COLUMN|EVENT")]
     pub outputs: Vec<String>,
-    /// Keep only rows with this event (e.g. one value of a swept key).
-    #[arg(long, value_name = "EVENT")]
-    pub filter: Option<String>,
-    /// Confidence level of the intervals.
-    #[arg(long, default_value_t = 0.95)]
-    pub confidence: f64,
-    /// Print JSON.
-    #[arg(long)]
-    pub json: bool,
+    /// Row filter, confidence level, JSON.
+    #[command(flatten)]
+    pub rows: RowArgs,
     /// Write a bar chart of the PRCCs (PNG).
     #[arg(long, value_name = "FILE.png")]
     pub figure: Option<PathBuf>,
@@ -69,6 +63,20 @@ pub struct OutputSensitivity {
     pub inputs: Vec<Entry>,
     /// Why a statistic is missing, if one is.
     pub notes: Vec<String>,
+}
+
+/// The outputs to analyse: `--output` as given, or by default the retrieval time, the total
+/// impulse and `not completed`.
+fn outputs_of(a: &SensitivityArgs) -> Vec<String> {
+    if a.outputs.is_empty() {
+        vec![
+            "retrieval_time_s".into(),
+            "total_impulse_n_s".into(),
+            "not completed".into(),
+        ]
+    } else {
+        a.outputs.clone()
+    }
 }
 
 fn inputs_of(f: &Frame) -> Result<Vec<String>> {
@@ -106,32 +114,15 @@ fn output_values(f: &Frame, name: &str, warn: &mut Vec<String>) -> Result<Vec<Op
 
 /// Computes rank correlations and PRCCs of every output.
 pub fn analyse(f: &Frame, a: &SensitivityArgs) -> Result<Vec<OutputSensitivity>> {
-    if !(a.confidence > 0.0 && a.confidence < 1.0) {
-        return Err(InputError(format!(
-            "--confidence {}: expected a level in (0, 1)",
-            a.confidence
-        ))
-        .into());
-    }
+    a.rows.check()?;
     let mut warn = Vec::new();
-    let keep = match &a.filter {
-        Some(t) => parse_event(t)?.mask(f, &mut warn)?,
-        None => vec![true; f.rows()],
-    };
+    let keep = a.rows.keep(f, &mut warn)?;
     let keys = inputs_of(f)?;
     let cols: Vec<Vec<Option<f64>>> = keys
         .iter()
         .map(|k| f.numeric(&column_name(k)))
         .collect::<Result<_>>()?;
-    let outputs: Vec<String> = if a.outputs.is_empty() {
-        vec![
-            "retrieval_time_s".into(),
-            "total_impulse_n_s".into(),
-            "not completed".into(),
-        ]
-    } else {
-        a.outputs.clone()
-    };
+    let outputs = outputs_of(a);
     outputs
         .iter()
         .map(|o| {
@@ -139,7 +130,7 @@ pub fn analyse(f: &Frame, a: &SensitivityArgs) -> Result<Vec<OutputSensitivity>>
             let rows: Vec<usize> = (0..f.rows())
                 .filter(|&i| keep[i] && y[i].is_some() && cols.iter().all(|c| c[i].is_some()))
                 .collect();
-            one_output(o, &keys, &cols, &y, &rows, a.confidence, &warn)
+            one_output(o, &keys, &cols, &y, &rows, a.rows.confidence, &warn)
         })
         .collect()
 }
@@ -206,14 +197,14 @@ pub fn run(a: &SensitivityArgs) -> Result<()> {
     if let Some(p) = &a.figure {
         figure(&res, p)?;
     }
-    if a.json {
+    if a.rows.json {
         crate::outln!("{}", serde_json::to_string_pretty(&res)?);
         return Ok(());
     }
     let design = f.study.as_ref().map_or("unknown", |s| s.design().as_str());
     crate::outln!(
         "rank correlations (Spearman) and partial rank correlations (PRCC) with Fisher-z {} % intervals; design {design}, {} rows",
-        a.confidence * 100.0,
+        a.rows.confidence * 100.0,
         f.rows()
     );
     let c = |x: &Option<Correlation>| {
@@ -313,7 +304,7 @@ const RESAMPLES: usize = 1000;
 
 /// `sensitivity` on a Saltelli dataset: S1 and ST per cell and output.
 fn run_sobol(f: &Frame, a: &SensitivityArgs) -> Result<()> {
-    if a.filter.is_some() {
+    if a.rows.filter.is_some() {
         return Err(InputError("--filter: a Saltelli design's rows must all be used (its layout); filter by sweep cell instead is automatic".into()).into());
     }
     let keys: Vec<String> = f
@@ -328,19 +319,11 @@ fn run_sobol(f: &Frame, a: &SensitivityArgs) -> Result<()> {
         })
         .unwrap_or_default();
     let defaults = a.outputs.is_empty();
-    let outputs: Vec<String> = if defaults {
-        vec![
-            "retrieval_time_s".into(),
-            "total_impulse_n_s".into(),
-            "not completed".into(),
-        ]
-    } else {
-        a.outputs.clone()
-    };
+    let outputs = outputs_of(a);
     let mut all = Vec::new();
     let mut notes = Vec::new();
     for o in &outputs {
-        match sobol_by_cell(f, &keys, o, a.confidence, RESAMPLES) {
+        match sobol_by_cell(f, &keys, o, a.rows.confidence, RESAMPLES) {
             Ok(r) => all.extend(r),
             Err(e) if defaults => notes.push(format!("{o}: {e:#}")),
             Err(e) => return Err(e),
@@ -349,7 +332,7 @@ fn run_sobol(f: &Frame, a: &SensitivityArgs) -> Result<()> {
     if let Some(p) = &a.figure {
         sobol_figure(&all, p)?;
     }
-    if a.json {
+    if a.rows.json {
         crate::outln!(
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({"sobol": all, "notes": notes}))?
@@ -358,7 +341,7 @@ fn run_sobol(f: &Frame, a: &SensitivityArgs) -> Result<()> {
     }
     crate::outln!(
         "first-order (S1, Saltelli 2010) and total (ST, Jansen) Sobol' indices with {} % bootstrap intervals ({RESAMPLES} resamples); design saltelli, {} rows",
-        a.confidence * 100.0,
+        a.rows.confidence * 100.0,
         f.rows()
     );
     let e =
