@@ -764,36 +764,29 @@ pub fn run(a: &SummarizeArgs) -> Result<()> {
     };
     let groups = summarize(&t, &opts)?;
     let note = design_note(&t)?;
+    let stopped = t.study.as_ref().and_then(|s| {
+        let rec = super::stop::read_record(&super::layout::Layout::new(&a.dir), s);
+        let rec = rec.ok().flatten();
+        let complete = t.provenance.cases_total == Some(t.provenance.cases_on_disk);
+        super::stop::describe(s, rec.as_ref(), complete).map(|text| (rec, text))
+    });
     let format = if a.json { Format::Json } else { a.format };
     match format {
         Format::Json => {
-            crate::outln!(
-                "{}",
-                serde_json::to_string_pretty(&json_document(
-                    &t.provenance,
-                    &by,
-                    &groups,
-                    note.as_deref()
-                ))?
-            )
+            let mut doc = json_document(&t.provenance, &by, &groups, note.as_deref());
+            if let Some((rec, text)) = &stopped {
+                doc["stopped"] = serde_json::json!(rec);
+                doc["stop"] = serde_json::json!(text);
+            }
+            crate::outln!("{}", serde_json::to_string_pretty(&doc)?)
         }
         Format::Csv => crate::out!("{}", to_csv(&groups)),
         Format::Markdown => crate::out!("{}", to_markdown(&groups)),
         Format::Table => {
-            let p = &t.provenance;
-            crate::outln!(
-                "{}: {} cases of study `{}`{} (design {}, seed {}, spec sha256 {:.12}, {})",
-                a.dir.display(),
-                p.cases_on_disk,
-                p.study,
-                p.cases_total
-                    .map(|n| format!(", {n} expected"))
-                    .unwrap_or_default(),
-                p.design,
-                p.seed,
-                p.spec_sha256,
-                p.engine.join(" | ")
-            );
+            crate::outln!("{}", header_line(&a.dir, &t.provenance));
+            if let Some((_, text)) = &stopped {
+                crate::outln!("{text}");
+            }
             crate::out!("{}", to_table(&groups));
             if let Some(n) = &note {
                 crate::outln!("note: {n}");
@@ -801,6 +794,23 @@ pub fn run(a: &SummarizeArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The first line of the text output: the dataset, its study and provenance.
+fn header_line(dir: &std::path::Path, p: &Provenance) -> String {
+    format!(
+        "{}: {} cases of study `{}`{} (design {}, seed {}, spec sha256 {:.12}, {})",
+        dir.display(),
+        p.cases_on_disk,
+        p.study,
+        p.cases_total
+            .map(|n| format!(", {n} expected"))
+            .unwrap_or_default(),
+        p.design,
+        p.seed,
+        p.spec_sha256,
+        p.engine.join(" | ")
+    )
 }
 
 /// The distinct outcome names of several tables, `completed` first.
