@@ -83,12 +83,17 @@ fn study_with(spec: &str, overrides: &[(String, String)]) -> Result<Study> {
         &toml::to_string(&doc)?,
         spec,
         path.parent(),
-        &path.file_stem().map_or("study".into(), |s| s.to_string_lossy().to_string()),
+        &path
+            .file_stem()
+            .map_or("study".into(), |s| s.to_string_lossy().to_string()),
     )
 }
 
 fn run_all(study: &Study, n: u64) -> Vec<CaseResult> {
-    (0..n).into_par_iter().map(|i| run_case(study, i, false)).collect()
+    (0..n)
+        .into_par_iter()
+        .map(|i| run_case(study, i, false))
+        .collect()
 }
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -101,7 +106,10 @@ fn rel(a: f64, b: f64) -> f64 {
 
 fn main() -> Result<()> {
     let args = parse_args()?;
-    let (sa, sb) = (study_with(&args.spec, &args.a)?, study_with(&args.spec, &args.b)?);
+    let (sa, sb) = (
+        study_with(&args.spec, &args.a)?,
+        study_with(&args.spec, &args.b)?,
+    );
     let n = args.cases.min(sa.total());
     let (ra, rb) = (run_all(&sa, n), run_all(&sb, n));
     let mut differ = Vec::new();
@@ -123,7 +131,10 @@ fn main() -> Result<()> {
         d_impulse = d_impulse.max(rel(p.total_impulse_n_s, q.total_impulse_n_s));
     }
     let side = |o: &[(String, String)]| {
-        o.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(", ")
+        o.iter()
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect::<Vec<_>>()
+            .join(", ")
     };
     if args.json {
         let ids: Vec<u64> = differ.iter().map(|d| d.0).collect();
@@ -137,7 +148,12 @@ fn main() -> Result<()> {
             })
         );
     } else {
-        println!("{n} cases of {}: a = [{}], b = [{}]", args.spec, side(&args.a), side(&args.b));
+        println!(
+            "{n} cases of {}: a = [{}], b = [{}]",
+            args.spec,
+            side(&args.a),
+            side(&args.b)
+        );
         println!("outcome disagreements: {}", differ.len());
         for (id, oa, ob) in &differ {
             println!("  case {id}: {oa} vs {ob}");
