@@ -47,6 +47,36 @@ pub struct ControlParams {
     pub init_order: i32,
 }
 
+/// One attempted step as [`Adaptive`] hands it to a scheme.
+#[derive(Clone, Copy, Debug)]
+pub struct Step<'a> {
+    /// Start of the step [s].
+    pub t: f64,
+    /// Step size [s].
+    pub h: f64,
+    /// End of the step [s]: `t + h`, or exactly `t_stop` for the step clipped to reach it.
+    pub t_new: f64,
+    /// State at `t`.
+    pub y: &'a [f64],
+    /// Tolerances of the error norm.
+    pub tol: Tolerances,
+}
+
+impl ControlParams {
+    /// The controller of the split 4(3) methods (ARK4(3), ExpRK4(3)): exponent 1/4, no Lund
+    /// stabilisation, step ratio in [0.2, 5], IORD 4, no hold and no step grid; each method
+    /// overrides what it needs.
+    pub const SPLIT_ORDER4: ControlParams = ControlParams {
+        expo: 0.25,
+        beta: 0.0,
+        fac_min: 0.2,
+        fac_max: 5.0,
+        hold_below: 1.0,
+        step_grid: 0,
+        init_order: 4,
+    };
+}
+
 /// The method-specific part of a one-step method: stages, error estimate, dense output.
 /// [`Adaptive`] calls these in the order `start` (after each reset), then per attempt
 /// `attempt` and, if the error is acceptable, `accept`.
@@ -58,35 +88,17 @@ pub trait RkScheme<S: OdeSystem + ?Sized> {
     /// Writes f(t₀, y₀) as computed by the last `start` into `f0`.
     fn start_derivative(&self, f0: &mut [f64]);
     /// Evaluates the full right-hand side f(t, y) into `f` (for the first-step estimate; the
-    /// driver counts it).
-    fn eval_full(&mut self, sys: &mut S, t: f64, y: &[f64], f: &mut [f64]);
-    /// Computes the step from (t, y) with size h into `y_new` and returns its error norm, or
-    /// NaN if a stage, `y_new` or the error estimate is not finite.
-    #[allow(clippy::too_many_arguments)]
-    fn attempt(
-        &mut self,
-        sys: &mut S,
-        t: f64,
-        h: f64,
-        y: &[f64],
-        y_new: &mut [f64],
-        tol: &Tolerances,
-        stats: &mut Stats,
-    ) -> f64;
-    /// Completes an acceptable step ending at `t_new` (= t + h, or exactly `t_stop`): builds
-    /// the dense output over [t, t_new] and prepares the next step's first stage. Returns false
-    /// (the step is then rejected as non-finite) if a value it evaluates is not finite.
-    #[allow(clippy::too_many_arguments)]
-    fn accept(
-        &mut self,
-        sys: &mut S,
-        t: f64,
-        h: f64,
-        t_new: f64,
-        y: &[f64],
-        y_new: &[f64],
-        stats: &mut Stats,
-    ) -> bool;
+    /// driver counts it). By default the system's `rhs`.
+    fn eval_full(&mut self, sys: &mut S, t: f64, y: &[f64], f: &mut [f64]) {
+        sys.rhs(t, y, f);
+    }
+    /// Computes the step `at` into `y_new` and returns its error norm, or NaN if a stage,
+    /// `y_new` or the error estimate is not finite.
+    fn attempt(&mut self, sys: &mut S, at: &Step<'_>, y_new: &mut [f64], stats: &mut Stats) -> f64;
+    /// Completes the acceptable step `at` to `y_new`: builds the dense output over
+    /// [t, t_new] and prepares the next step's first stage. Returns false (the step is then
+    /// rejected as non-finite) if a value it evaluates is not finite.
+    fn accept(&mut self, sys: &mut S, at: &Step<'_>, y_new: &[f64], stats: &mut Stats) -> bool;
     /// Dense output at `theta` = (t − t_prev)/h of the last accepted step (extrapolates outside
     /// [0, 1]; after `start`, the constant starting state).
     fn interpolate(&self, theta: f64, out: &mut [f64]);
@@ -264,19 +276,22 @@ impl<S: OdeSystem + ?Sized, M: RkScheme<S>> Stepper<S> for Adaptive<M> {
                 t_stop,
                 streak,
             )?;
-            let (t, h) = (self.t, at.h);
-            let t_new = if at.last { t_stop } else { t + h };
-            let tol = self.opts.tol;
-            let err =
-                self.scheme
-                    .attempt(sys, t, h, &self.y, &mut self.y_new, &tol, &mut self.stats);
+            let h = at.h;
+            let step = Step {
+                t: self.t,
+                h,
+                t_new: if at.last { t_stop } else { self.t + h },
+                y: &self.y,
+                tol: self.opts.tol,
+            };
+            let err = self
+                .scheme
+                .attempt(sys, &step, &mut self.y_new, &mut self.stats);
             if err.is_finite()
                 && err <= 1.0
-                && self
-                    .scheme
-                    .accept(sys, t, h, t_new, &self.y, &self.y_new, &mut self.stats)
+                && self.scheme.accept(sys, &step, &self.y_new, &mut self.stats)
             {
-                self.commit(h, t_new, err, at.last);
+                self.commit(h, step.t_new, err, at.last);
                 return Ok(());
             }
             self.stats.rejected += 1;
@@ -331,6 +346,71 @@ pub(super) fn error_norm(err: &[f64], y0: &[f64], y1: &[f64], tol: &Tolerances) 
 /// True when every element is finite.
 pub(super) fn all_finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
+}
+
+/// [`error_norm`] of the error estimate `err` of the step from `y0` to `y1`, or NaN when `y1`
+/// or `err` is not finite (the driver then rejects the step as non-finite).
+pub(super) fn checked_error_norm(err: &[f64], y0: &[f64], y1: &[f64], tol: &Tolerances) -> f64 {
+    if all_finite(y1) && all_finite(err) {
+        error_norm(err, y0, y1, tol)
+    } else {
+        f64::NAN
+    }
+}
+
+/// Makes a dense-output buffer (the starting state followed by the coefficient vectors) the
+/// constant `y`: what every scheme interpolates between `start` and the first step.
+pub(super) fn constant_dense(dense: &mut [f64], y: &[f64]) {
+    dense[..y.len()].copy_from_slice(y);
+    dense[y.len()..].fill(0.0);
+}
+
+/// The `start` of an explicit FSAL method: `k1` = f(t, y) (one counted evaluation), the dense
+/// output `dense` the constant `y`. Returns false if `k1` is not finite.
+pub(super) fn start_explicit<S: OdeSystem + ?Sized>(
+    sys: &mut S,
+    t: f64,
+    y: &[f64],
+    k1: &mut [f64],
+    dense: &mut [f64],
+    stats: &mut Stats,
+) -> bool {
+    sys.rhs(t, y, k1);
+    stats.rhs_evals += 1;
+    constant_dense(dense, y);
+    all_finite(k1)
+}
+
+/// Splits `v` into `K` consecutive blocks of length `n` (the last takes the rest).
+#[inline]
+pub(super) fn blocks_mut<const K: usize>(v: &mut [f64], n: usize) -> [&mut [f64]; K] {
+    let mut rest = v;
+    std::array::from_fn(|i| {
+        let tail = std::mem::take(&mut rest);
+        let at = if i + 1 == K { tail.len() } else { n };
+        let (block, tail) = tail.split_at_mut(at);
+        rest = tail;
+        block
+    })
+}
+
+/// `out = a x` for a row-major square `a` of the size of `x`.
+pub(super) fn matvec(a: &[f64], x: &[f64], out: &mut [f64]) {
+    let n = x.len();
+    for (i, o) in out.iter_mut().enumerate() {
+        let row = &a[i * n..(i + 1) * n];
+        *o = row.iter().zip(x).map(|(r, v)| r * v).sum();
+    }
+}
+
+/// `f += a x` for a row-major square `a` of the size of `x` (each product summed before it
+/// is added): f(t, y) = A y + N(t, y) of a split system from N in `f`.
+pub(super) fn add_matvec(a: &[f64], x: &[f64], f: &mut [f64]) {
+    let n = x.len();
+    for (i, o) in f.iter_mut().enumerate() {
+        let row = &a[i * n..(i + 1) * n];
+        *o += row.iter().zip(x).map(|(r, v)| r * v).sum::<f64>();
+    }
 }
 
 /// Hairer's starting step size (HNI / `hinit` of DOPRI5/DOP853), with RMS norms.

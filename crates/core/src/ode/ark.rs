@@ -16,8 +16,11 @@
 // Index loops mirror the published formulas in these numeric kernels.
 #![allow(clippy::needless_range_loop)]
 
-use super::adaptive::{all_finite, error_norm, Adaptive, ControlParams, RkScheme, SchemeInfo};
-use super::{SplitSystem, Stats, Tolerances};
+use super::adaptive::{
+    add_matvec, all_finite, checked_error_norm, constant_dense, matvec, Adaptive, ControlParams,
+    RkScheme, SchemeInfo, Step,
+};
+use super::{SplitSystem, Stats};
 
 const S: usize = 6;
 /// Diagonal of the ESDIRK tableau.
@@ -115,16 +118,6 @@ pub struct Ark436Scheme {
     kl: Vec<f64>,
     /// Dense output: y_prev then 3 coefficient vectors.
     cont: Vec<f64>,
-    /// Scratch of `eval_full`.
-    tmp: Vec<f64>,
-}
-
-fn matvec(a: &[f64], x: &[f64], out: &mut [f64]) {
-    let n = x.len();
-    for (i, o) in out.iter_mut().enumerate() {
-        let row = &a[i * n..(i + 1) * n];
-        *o = row.iter().zip(x).map(|(r, v)| r * v).sum();
-    }
 }
 
 impl SchemeInfo for Ark436Scheme {
@@ -142,18 +135,12 @@ impl SchemeInfo for Ark436Scheme {
             kn: vec![0.0; S * dim],
             kl: vec![0.0; S * dim],
             cont: vec![0.0; 4 * dim],
-            tmp: vec![0.0; dim],
         }
     }
     fn control() -> ControlParams {
         ControlParams {
-            expo: 0.25,
-            beta: 0.0,
-            fac_min: 0.2,
-            fac_max: 5.0,
             hold_below: 1.2,
-            step_grid: 0,
-            init_order: 4,
+            ..ControlParams::SPLIT_ORDER4
         }
     }
 }
@@ -207,6 +194,31 @@ impl Ark436Scheme {
         true
     }
 
+    /// Stage `s` ≥ 1 of the step from (t, y) with size h: solves (I − hγA) z = y +
+    /// h Σ_{j<s} (AE[s][j] N_j + AI[s][j] A z_j), then A z and N(t + c_s h, z) into block `s`.
+    fn implicit_stage<Sy: SplitSystem + ?Sized>(
+        &mut self,
+        sys: &mut Sy,
+        s: usize,
+        t: f64,
+        h: f64,
+        y: &[f64],
+    ) {
+        let n = self.n;
+        self.z.copy_from_slice(y);
+        for j in 0..s {
+            let (ce, ci) = (h * AE[s][j], h * AI[s][j]);
+            let knj = &self.kn[j * n..(j + 1) * n];
+            let klj = &self.kl[j * n..(j + 1) * n];
+            for i in 0..n {
+                self.z[i] += ce * knj[i] + ci * klj[i];
+            }
+        }
+        Self::solve(&self.lu, &self.piv, &mut self.z);
+        matvec(&self.a, &self.z, &mut self.kl[s * n..(s + 1) * n]);
+        sys.nonlinear(t + C[s] * h, &self.z, &mut self.kn[s * n..(s + 1) * n]);
+    }
+
     /// Solves M x = b in place (b in `x`) with the stored factors.
     fn solve(lu: &[f64], piv: &[usize], x: &mut [f64]) {
         let n = x.len();
@@ -240,8 +252,7 @@ impl<Sy: SplitSystem + ?Sized> RkScheme<Sy> for Ark436Scheme {
         sys.nonlinear(t, y, &mut self.kn[..n]);
         matvec(&self.a, y, &mut self.kl[..n]);
         stats.rhs_evals += 1;
-        self.cont[..n].copy_from_slice(y);
-        self.cont[n..].fill(0.0);
+        constant_dense(&mut self.cont, y);
         all_finite(&self.kn[..n]) && all_finite(&self.a)
     }
 
@@ -253,47 +264,24 @@ impl<Sy: SplitSystem + ?Sized> RkScheme<Sy> for Ark436Scheme {
 
     fn eval_full(&mut self, sys: &mut Sy, t: f64, y: &[f64], f: &mut [f64]) {
         sys.nonlinear(t, y, f);
-        matvec(&self.a, y, &mut self.tmp);
-        for (fi, ti) in f.iter_mut().zip(self.tmp.iter()) {
-            *fi += ti;
-        }
+        add_matvec(&self.a, y, f);
     }
 
     /// Stages 2..6, y_new and the error norm (NaN on non-finite values or a singular
     /// iteration matrix).
-    fn attempt(
-        &mut self,
-        sys: &mut Sy,
-        t: f64,
-        h: f64,
-        y: &[f64],
-        y_new: &mut [f64],
-        tol: &Tolerances,
-        stats: &mut Stats,
-    ) -> f64 {
-        let n = self.n;
-        if self.h_lu != h && !self.factor(h, stats) {
+    fn attempt(&mut self, sys: &mut Sy, at: &Step<'_>, yn: &mut [f64], st: &mut Stats) -> f64 {
+        let (t, h, y) = (at.t, at.h, at.y);
+        if self.h_lu != h && !self.factor(h, st) {
             return f64::NAN;
         }
         if !self.lu_ok {
             return f64::NAN;
         }
         for s in 1..S {
-            // z = y + h sum_{j<s} (AE[s][j] N_j + AI[s][j] L_j)
-            self.z.copy_from_slice(y);
-            for j in 0..s {
-                let (ce, ci) = (h * AE[s][j], h * AI[s][j]);
-                let knj = &self.kn[j * n..(j + 1) * n];
-                let klj = &self.kl[j * n..(j + 1) * n];
-                for i in 0..n {
-                    self.z[i] += ce * knj[i] + ci * klj[i];
-                }
-            }
-            Self::solve(&self.lu, &self.piv, &mut self.z);
-            matvec(&self.a, &self.z, &mut self.kl[s * n..(s + 1) * n]);
-            sys.nonlinear(t + C[s] * h, &self.z, &mut self.kn[s * n..(s + 1) * n]);
+            self.implicit_stage(sys, s, t, h, y);
         }
-        stats.rhs_evals += (S - 1) as u64;
+        st.rhs_evals += (S - 1) as u64;
+        let n = self.n;
         for i in 0..n {
             let (mut sb, mut se) = (0.0, 0.0);
             for j in 0..S {
@@ -301,36 +289,24 @@ impl<Sy: SplitSystem + ?Sized> RkScheme<Sy> for Ark436Scheme {
                 sb += B[j] * kj;
                 se += (B[j] - BHAT[j]) * kj;
             }
-            y_new[i] = y[i] + h * sb;
+            yn[i] = y[i] + h * sb;
             self.err[i] = h * se;
         }
-        if !all_finite(y_new) || !all_finite(&self.err) {
-            return f64::NAN;
-        }
-        error_norm(&self.err, y, y_new, tol)
+        checked_error_norm(&self.err, y, yn, &at.tol)
     }
 
     /// Builds the dense output and evaluates the next step's first stage at the new point.
     /// Returns false if N there is non-finite.
-    fn accept(
-        &mut self,
-        sys: &mut Sy,
-        _t: f64,
-        h: f64,
-        t_new: f64,
-        y: &[f64],
-        y_new: &[f64],
-        stats: &mut Stats,
-    ) -> bool {
-        let n = self.n;
+    fn accept(&mut self, sys: &mut Sy, at: &Step<'_>, y_new: &[f64], st: &mut Stats) -> bool {
+        let (n, h) = (self.n, at.h);
         // First stage of the next step, computed into z (scratch) before committing.
-        sys.nonlinear(t_new, y_new, &mut self.z);
-        stats.rhs_evals += 1;
+        sys.nonlinear(at.t_new, y_new, &mut self.z);
+        st.rhs_evals += 1;
         if !all_finite(&self.z) {
             return false;
         }
         let (yp, cont) = self.cont.split_at_mut(n);
-        yp.copy_from_slice(y);
+        yp.copy_from_slice(at.y);
         for i in 0..n {
             for (r, bs) in BSTAR.iter().enumerate() {
                 let mut s = 0.0;
@@ -390,23 +366,13 @@ mod tests {
     fn fixed_step_order_four_with_coupling() {
         // The split oscillator puts half the stiffness in A and half in N, so the IMEX
         // coupling conditions matter; halving h must cut the error by ~2^4 = 16.
-        let errs: Vec<f64> = [0.2, 0.1]
-            .iter()
-            .map(|&h| fixed_step_error(&mut Ark436::new(2, fixed_opts(h)), 10.0))
-            .collect();
-        let ratio = errs[0] / errs[1];
+        let (ratio, errs) = halving_ratio(|o| Ark436::new(2, o), 0.2, 10.0);
         assert!(ratio > 13.0 && ratio < 20.0, "ratio {ratio}, errs {errs:?}");
     }
 
     #[test]
     fn tolerance_proportionality() {
-        let e = |tol| {
-            adaptive_error(
-                &mut Ark436::new(2, StepperOptions::with_tol(tol, tol)),
-                20.0,
-            )
-        };
-        let (e1, e2) = (e(1e-5), e(1e-8));
+        let [e1, e2] = errors_at_tolerances(|o| Ark436::new(2, o), [1e-5, 1e-8], 20.0);
         assert!(e1 / e2 > 100.0, "{e1} {e2}");
         assert!(e2 < 1e-5, "{e2}");
     }
@@ -446,11 +412,7 @@ mod tests {
         let mut sys = SplitOscillator::new(1.0, 0.5);
         let mut st = Ark436::new(2, StepperOptions::with_tol(1e-8, 1e-8));
         let init = sys.y0();
-        st.reset(&mut sys, 0.0, &init);
-        while Stepper::<SplitOscillator>::t(&st) < 10.0 {
-            st.step(&mut sys, 10.0).unwrap();
-        }
-        let s = Stepper::<SplitOscillator>::stats(&st);
+        let (_, s) = run_to(&mut st, &mut sys, &init, 10.0);
         // 2 in reset + 5 per attempt + 1 per accepted step (first stage of the next step).
         assert_eq!(s.rhs_evals, 2 + 5 * (s.steps + s.rejected) + s.steps);
         assert_eq!(s.rhs_evals, sys.evals);

@@ -9,7 +9,9 @@
 // Index loops mirror the published formulas in these numeric kernels.
 #![allow(clippy::needless_range_loop)]
 
-use super::adaptive::{all_finite, Adaptive, ControlParams, RkScheme, SchemeInfo};
+use super::adaptive::{
+    all_finite, start_explicit, Adaptive, ControlParams, RkScheme, SchemeInfo, Step,
+};
 use super::{OdeSystem, Stats, Tolerances};
 
 /// Stages of the main method (stage 13, index 12, is f(t+h, y_new), reused as the next k1).
@@ -255,6 +257,22 @@ impl Dop853Scheme {
         }
     }
 
+    /// Evaluates the stages `range` of the step from (t, y) with size h into `k`.
+    fn stages<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        range: std::ops::Range<usize>,
+        t: f64,
+        h: f64,
+        y: &[f64],
+    ) {
+        let n = self.n;
+        for s in range {
+            self.stage_state(s, h, y);
+            sys.rhs(t + C[s] * h, &self.y_stage, &mut self.k[s * n..(s + 1) * n]);
+        }
+    }
+
     /// Hairer's combined 5th/3rd-order error norm of the step from `y` to `y_new`.
     fn error(&self, h: f64, y: &[f64], y_new: &[f64], tol: &Tolerances) -> f64 {
         let n = self.n;
@@ -310,44 +328,23 @@ impl Dop853Scheme {
 
 impl<S: OdeSystem + ?Sized> RkScheme<S> for Dop853Scheme {
     fn start(&mut self, sys: &mut S, t: f64, y: &[f64], stats: &mut Stats) -> bool {
-        let n = self.n;
-        sys.rhs(t, y, &mut self.k[..n]);
-        stats.rhs_evals += 1;
-        self.cont[..n].copy_from_slice(y);
-        self.cont[n..].fill(0.0);
-        all_finite(&self.k[..n])
+        start_explicit(sys, t, y, &mut self.k[..self.n], &mut self.cont, stats)
     }
 
     fn start_derivative(&self, f0: &mut [f64]) {
         f0.copy_from_slice(&self.k[..self.n]);
     }
 
-    fn eval_full(&mut self, sys: &mut S, t: f64, y: &[f64], f: &mut [f64]) {
-        sys.rhs(t, y, f);
-    }
-
     /// Stages 1..11, y_new and the error norm.
-    fn attempt(
-        &mut self,
-        sys: &mut S,
-        t: f64,
-        h: f64,
-        y: &[f64],
-        y_new: &mut [f64],
-        tol: &Tolerances,
-        stats: &mut Stats,
-    ) -> f64 {
-        let n = self.n;
-        for s in 1..N_STAGES {
-            self.stage_state(s, h, y);
-            sys.rhs(t + C[s] * h, &self.y_stage, &mut self.k[s * n..(s + 1) * n]);
-        }
+    fn attempt(&mut self, sys: &mut S, at: &Step<'_>, yn: &mut [f64], stats: &mut Stats) -> f64 {
+        let (t, h) = (at.t, at.h);
+        self.stages(sys, 1..N_STAGES, t, h, at.y);
         stats.rhs_evals += (N_STAGES - 1) as u64;
         // y_new = y + h sum b_j k_j (row 12 of A).
-        self.stage_state(N_STAGES, h, y);
-        y_new.copy_from_slice(&self.y_stage);
-        let err = self.error(h, y, y_new, tol);
-        if all_finite(y_new) {
+        self.stage_state(N_STAGES, h, at.y);
+        yn.copy_from_slice(&self.y_stage);
+        let err = self.error(h, at.y, yn, &at.tol);
+        if all_finite(yn) {
             err
         } else {
             f64::NAN
@@ -356,17 +353,8 @@ impl<S: OdeSystem + ?Sized> RkScheme<S> for Dop853Scheme {
 
     /// Evaluates f at the new point (FSAL) and the three dense-output stages, and builds the
     /// dense output. Returns false if the new derivative is non-finite.
-    fn accept(
-        &mut self,
-        sys: &mut S,
-        t: f64,
-        h: f64,
-        _t_new: f64,
-        y: &[f64],
-        y_new: &[f64],
-        stats: &mut Stats,
-    ) -> bool {
-        let n = self.n;
+    fn accept(&mut self, sys: &mut S, at: &Step<'_>, y_new: &[f64], stats: &mut Stats) -> bool {
+        let (n, t, h) = (self.n, at.t, at.h);
         let fsal = N_STAGES * n..(N_STAGES + 1) * n;
         sys.rhs(t + h, y_new, &mut self.k[fsal.clone()]);
         stats.rhs_evals += 1;
@@ -374,13 +362,10 @@ impl<S: OdeSystem + ?Sized> RkScheme<S> for Dop853Scheme {
             return false;
         }
         if self.dense {
-            for s in N_STAGES + 1..N_EXT {
-                self.stage_state(s, h, y);
-                sys.rhs(t + C[s] * h, &self.y_stage, &mut self.k[s * n..(s + 1) * n]);
-            }
+            self.stages(sys, N_STAGES + 1..N_EXT, t, h, at.y);
             stats.rhs_evals += 3;
         }
-        self.build_dense(h, y, y_new);
+        self.build_dense(h, at.y, y_new);
         self.k.copy_within(fsal, 0);
         true
     }
@@ -401,7 +386,7 @@ impl<S: OdeSystem + ?Sized> RkScheme<S> for Dop853Scheme {
 #[cfg(test)]
 mod tests {
     use super::super::test_problems::*;
-    use super::super::{Stepper, StepperOptions};
+    use super::super::StepperOptions;
     use super::*;
 
     #[test]
@@ -430,11 +415,7 @@ mod tests {
     fn fixed_step_order_eight() {
         // Halving a fixed step must cut the global error by ~2^8 = 256 (h = 0.8, 0.4 on the
         // oscillator over t in [0, 10]; errors ~1e-7 and ~4e-10, well above round-off).
-        let errs: Vec<f64> = [0.8, 0.4]
-            .iter()
-            .map(|&h| fixed_step_error(&mut Dop853::new(2, fixed_opts(h)), 10.0))
-            .collect();
-        let ratio = errs[0] / errs[1];
+        let (ratio, errs) = halving_ratio(|o| Dop853::new(2, o), 0.8, 10.0);
         assert!(
             ratio > 180.0 && ratio < 400.0,
             "ratio {ratio}, errs {errs:?}"
@@ -443,13 +424,7 @@ mod tests {
 
     #[test]
     fn tolerance_proportionality() {
-        let e = |tol| {
-            adaptive_error(
-                &mut Dop853::new(2, StepperOptions::with_tol(tol, tol)),
-                20.0,
-            )
-        };
-        let (e1, e2) = (e(1e-5), e(1e-9));
+        let [e1, e2] = errors_at_tolerances(|o| Dop853::new(2, o), [1e-5, 1e-9], 20.0);
         // 4 decades of tolerance should buy at least 3 decades of global error.
         assert!(e1 / e2 > 1000.0, "{e1} {e2}");
         assert!(e2 < 1e-7, "{e2}");
@@ -473,11 +448,7 @@ mod tests {
         let mut sys = HarmonicOscillator::new(1.0);
         let mut st = Dop853::new(2, StepperOptions::with_tol(1e-8, 1e-8));
         let init = sys.y0();
-        st.reset(&mut sys, 0.0, &init);
-        while Stepper::<HarmonicOscillator>::t(&st) < 10.0 {
-            st.step(&mut sys, 10.0).unwrap();
-        }
-        let s = Stepper::<HarmonicOscillator>::stats(&st);
+        let (_, s) = run_to(&mut st, &mut sys, &init, 10.0);
         // 2 in reset + 11 per attempt + 1 (FSAL) + 3 (dense) per accepted step.
         assert_eq!(s.rhs_evals, 2 + 11 * (s.steps + s.rejected) + 4 * s.steps);
         assert_eq!(s.rhs_evals, sys.evals);

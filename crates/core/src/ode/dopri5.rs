@@ -7,47 +7,46 @@
 // Index loops mirror the published formulas in these numeric kernels.
 #![allow(clippy::needless_range_loop)]
 
-use super::adaptive::{all_finite, error_norm, Adaptive, ControlParams, RkScheme, SchemeInfo};
-use super::{OdeSystem, Stats, Tolerances};
+use super::adaptive::{
+    all_finite, blocks_mut, checked_error_norm, start_explicit, Adaptive, ControlParams, RkScheme,
+    SchemeInfo, Step,
+};
+use super::{OdeSystem, Stats};
 
-const C2: f64 = 1.0 / 5.0;
-const C3: f64 = 3.0 / 10.0;
-const C4: f64 = 4.0 / 5.0;
-const C5: f64 = 8.0 / 9.0;
-const A21: f64 = 1.0 / 5.0;
-const A31: f64 = 3.0 / 40.0;
-const A32: f64 = 9.0 / 40.0;
-const A41: f64 = 44.0 / 45.0;
-const A42: f64 = -56.0 / 15.0;
-const A43: f64 = 32.0 / 9.0;
-const A51: f64 = 19372.0 / 6561.0;
-const A52: f64 = -25360.0 / 2187.0;
-const A53: f64 = 64448.0 / 6561.0;
-const A54: f64 = -212.0 / 729.0;
-const A61: f64 = 9017.0 / 3168.0;
-const A62: f64 = -355.0 / 33.0;
-const A63: f64 = 46732.0 / 5247.0;
-const A64: f64 = 49.0 / 176.0;
-const A65: f64 = -5103.0 / 18656.0;
-const A71: f64 = 35.0 / 384.0;
-const A73: f64 = 500.0 / 1113.0;
-const A74: f64 = 125.0 / 192.0;
-const A75: f64 = -2187.0 / 6784.0;
-const A76: f64 = 11.0 / 84.0;
-// Error coefficients: 5th-order weights minus the embedded 4th-order ones.
-const E1: f64 = 71.0 / 57600.0;
-const E3: f64 = -71.0 / 16695.0;
-const E4: f64 = 71.0 / 1920.0;
-const E5: f64 = -17253.0 / 339200.0;
-const E6: f64 = 22.0 / 525.0;
-const E7: f64 = -1.0 / 40.0;
-// Shampine's (1986) dense output, as in Hairer's DOPRI5.
-const D1: f64 = -12715105075.0 / 11282082432.0;
-const D3: f64 = 87487479700.0 / 32700410799.0;
-const D4: f64 = -10690763975.0 / 1880347072.0;
-const D5: f64 = 701980252875.0 / 199316789632.0;
-const D6: f64 = -1453857185.0 / 822651844.0;
-const D7: f64 = 69997945.0 / 29380423.0;
+/// Nodes c₂..c₅ (c₆ = c₇ = 1).
+const C: [f64; 4] = [1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0];
+/// Rows 2..6 of the Runge–Kutta matrix (a_ij, j < i).
+const A2: [f64; 1] = [1.0 / 5.0];
+const A3: [f64; 2] = [3.0 / 40.0, 9.0 / 40.0];
+const A4: [f64; 3] = [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0];
+const A5: [f64; 4] = [
+    19372.0 / 6561.0,
+    -25360.0 / 2187.0,
+    64448.0 / 6561.0,
+    -212.0 / 729.0,
+];
+#[rustfmt::skip]
+const A6: [f64; 5] = [
+    9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0,
+];
+/// 5th-order weights b₁..b₆ (= row 7 of the matrix, FSAL; b₂ = 0 is never multiplied).
+#[rustfmt::skip]
+const B: [f64; 6] = [
+    35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0,
+];
+/// Error coefficients e₁..e₇: 5th-order weights minus the embedded 4th-order ones (e₂ = 0).
+#[rustfmt::skip]
+const E: [f64; 7] = [
+    71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0, 22.0 / 525.0,
+    -1.0 / 40.0,
+];
+/// Shampine's (1986) dense output d₁..d₇, as in Hairer's DOPRI5 (d₂ = 0).
+#[rustfmt::skip]
+const D: [f64; 7] = [
+    -12715105075.0 / 11282082432.0, 0.0, 87487479700.0 / 32700410799.0,
+    -10690763975.0 / 1880347072.0, 701980252875.0 / 199316789632.0,
+    -1453857185.0 / 822651844.0, 69997945.0 / 29380423.0,
+];
 
 /// Dormand–Prince 5(4) with FSAL and 4th-order dense output under the shared
 /// [`Adaptive`] driver. 6 RHS evaluations per attempted step (+2 per `reset` with automatic
@@ -90,77 +89,53 @@ impl SchemeInfo for Dopri5Scheme {
 
 impl<S: OdeSystem + ?Sized> RkScheme<S> for Dopri5Scheme {
     fn start(&mut self, sys: &mut S, t: f64, y: &[f64], stats: &mut Stats) -> bool {
-        let n = self.n;
-        sys.rhs(t, y, &mut self.k[..n]);
-        stats.rhs_evals += 1;
-        // Dense output degenerates to the constant y until the first step.
-        self.rcont[..n].copy_from_slice(y);
-        self.rcont[n..].fill(0.0);
-        all_finite(&self.k[..n])
+        start_explicit(sys, t, y, &mut self.k[..self.n], &mut self.rcont, stats)
     }
 
     fn start_derivative(&self, f0: &mut [f64]) {
         f0.copy_from_slice(&self.k[..self.n]);
     }
 
-    fn eval_full(&mut self, sys: &mut S, t: f64, y: &[f64], f: &mut [f64]) {
-        sys.rhs(t, y, f);
-    }
-
     /// Stages 2..7 (the 7th is FSAL, f at the new point) and the error norm.
-    fn attempt(
-        &mut self,
-        sys: &mut S,
-        t: f64,
-        h: f64,
-        y: &[f64],
-        yn: &mut [f64],
-        tol: &Tolerances,
-        stats: &mut Stats,
-    ) -> f64 {
-        let n = self.n;
+    fn attempt(&mut self, sys: &mut S, at: &Step<'_>, yn: &mut [f64], stats: &mut Stats) -> f64 {
+        let (n, t, h, y) = (self.n, at.t, at.h, at.y);
         let ys = &mut self.y_stage;
-        let (k1, r) = self.k.split_at_mut(n);
-        let (k2, r) = r.split_at_mut(n);
-        let (k3, r) = r.split_at_mut(n);
-        let (k4, r) = r.split_at_mut(n);
-        let (k5, r) = r.split_at_mut(n);
-        let (k6, k7) = r.split_at_mut(n);
+        let [k1, k2, k3, k4, k5, k6, k7] = blocks_mut(&mut self.k, n);
         for i in 0..n {
-            ys[i] = y[i] + h * A21 * k1[i];
+            ys[i] = y[i] + h * A2[0] * k1[i];
         }
-        sys.rhs(t + C2 * h, ys, k2);
+        sys.rhs(t + C[0] * h, ys, k2);
         for i in 0..n {
-            ys[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i]);
+            ys[i] = y[i] + h * (A3[0] * k1[i] + A3[1] * k2[i]);
         }
-        sys.rhs(t + C3 * h, ys, k3);
+        sys.rhs(t + C[1] * h, ys, k3);
         for i in 0..n {
-            ys[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
+            ys[i] = y[i] + h * (A4[0] * k1[i] + A4[1] * k2[i] + A4[2] * k3[i]);
         }
-        sys.rhs(t + C4 * h, ys, k4);
+        sys.rhs(t + C[2] * h, ys, k4);
         for i in 0..n {
-            ys[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
+            let s = A5[0] * k1[i] + A5[1] * k2[i] + A5[2] * k3[i] + A5[3] * k4[i];
+            ys[i] = y[i] + h * s;
         }
-        sys.rhs(t + C5 * h, ys, k5);
+        sys.rhs(t + C[3] * h, ys, k5);
         for i in 0..n {
-            ys[i] =
-                y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
+            let s = A6[0] * k1[i] + A6[1] * k2[i] + A6[2] * k3[i] + A6[3] * k4[i] + A6[4] * k5[i];
+            ys[i] = y[i] + h * s;
         }
         sys.rhs(t + h, ys, k6);
         for i in 0..n {
-            yn[i] =
-                y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
+            let s = B[0] * k1[i] + B[2] * k3[i] + B[3] * k4[i] + B[4] * k5[i] + B[5] * k6[i];
+            yn[i] = y[i] + h * s;
         }
         sys.rhs(t + h, yn, k7);
         stats.rhs_evals += 6;
         // Error estimate into y_stage.
         for i in 0..n {
-            ys[i] =
-                h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+            let s = E[0] * k1[i] + E[2] * k3[i] + E[3] * k4[i] + E[4] * k5[i] + E[5] * k6[i];
+            ys[i] = h * (s + E[6] * k7[i]);
         }
-        let err = error_norm(ys, y, yn, tol);
-        if all_finite(yn) && all_finite(k7) {
-            err
+        if all_finite(k7) {
+            checked_error_norm(ys, y, yn, &at.tol)
         } else {
             f64::NAN
         }
@@ -168,27 +143,10 @@ impl<S: OdeSystem + ?Sized> RkScheme<S> for Dopri5Scheme {
 
     /// Shampine's dense output; the FSAL stage becomes the next k1. Never fails (the FSAL
     /// stage was checked in `attempt`).
-    fn accept(
-        &mut self,
-        _sys: &mut S,
-        _t: f64,
-        h: f64,
-        _t_new: f64,
-        y: &[f64],
-        y_new: &[f64],
-        _stats: &mut Stats,
-    ) -> bool {
-        let n = self.n;
-        let (k1, r) = self.k.split_at_mut(n);
-        let (_k2, r) = r.split_at_mut(n);
-        let (k3, r) = r.split_at_mut(n);
-        let (k4, r) = r.split_at_mut(n);
-        let (k5, r) = r.split_at_mut(n);
-        let (k6, k7) = r.split_at_mut(n);
-        let (r1, r) = self.rcont.split_at_mut(n);
-        let (r2, r) = r.split_at_mut(n);
-        let (r3, r) = r.split_at_mut(n);
-        let (r4, r5) = r.split_at_mut(n);
+    fn accept(&mut self, _sys: &mut S, at: &Step<'_>, y_new: &[f64], _st: &mut Stats) -> bool {
+        let (n, h, y) = (self.n, at.h, at.y);
+        let [k1, _k2, k3, k4, k5, k6, k7] = blocks_mut(&mut self.k, n);
+        let [r1, r2, r3, r4, r5] = blocks_mut(&mut self.rcont, n);
         for i in 0..n {
             let ydiff = y_new[i] - y[i];
             let bspl = h * k1[i] - ydiff;
@@ -196,8 +154,8 @@ impl<S: OdeSystem + ?Sized> RkScheme<S> for Dopri5Scheme {
             r2[i] = ydiff;
             r3[i] = bspl;
             r4[i] = ydiff - h * k7[i] - bspl;
-            r5[i] =
-                h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
+            let s = D[0] * k1[i] + D[2] * k3[i] + D[3] * k4[i] + D[4] * k5[i] + D[5] * k6[i];
+            r5[i] = h * (s + D[6] * k7[i]);
         }
         k1.copy_from_slice(k7);
         true
@@ -217,7 +175,7 @@ impl<S: OdeSystem + ?Sized> RkScheme<S> for Dopri5Scheme {
 #[cfg(test)]
 mod tests {
     use super::super::test_problems::*;
-    use super::super::{Stepper, StepperOptions};
+    use super::super::StepperOptions;
     use super::*;
 
     #[test]
@@ -225,42 +183,33 @@ mod tests {
         // Row sums equal the nodes, weights sum to one, error weights sum to zero: basic
         // Runge–Kutta consistency conditions, which catch mistyped coefficients.
         let rows: [(&[f64], f64); 6] = [
-            (&[A21], C2),
-            (&[A31, A32], C3),
-            (&[A41, A42, A43], C4),
-            (&[A51, A52, A53, A54], C5),
-            (&[A61, A62, A63, A64, A65], 1.0),
-            (&[A71, A73, A74, A75, A76], 1.0),
+            (&A2, C[0]),
+            (&A3, C[1]),
+            (&A4, C[2]),
+            (&A5, C[3]),
+            (&A6, 1.0),
+            (&B, 1.0),
         ];
         for (r, c) in rows {
             assert!((r.iter().sum::<f64>() - c).abs() < 1e-14);
         }
-        assert!((E1 + E3 + E4 + E5 + E6 + E7).abs() < 1e-15);
-        assert!((D1 + D3 + D4 + D5 + D6 + D7).abs() < 1e-13);
+        assert_eq!((B[1], E[1], D[1]), (0.0, 0.0, 0.0));
+        assert!(E.iter().sum::<f64>().abs() < 1e-15);
+        assert!(D.iter().sum::<f64>().abs() < 1e-13);
     }
 
     #[test]
     fn fixed_step_order_five() {
         // Fixed steps (h_init = h_max, tolerance so loose every step passes): halving h must
         // reduce the global error of the harmonic oscillator by ~2^5 = 32.
-        let errs: Vec<f64> = [0.2, 0.1]
-            .iter()
-            .map(|&h| fixed_step_error(&mut Dopri5::new(2, fixed_opts(h)), 10.0))
-            .collect();
-        let ratio = errs[0] / errs[1];
+        let (ratio, errs) = halving_ratio(|o| Dopri5::new(2, o), 0.2, 10.0);
         assert!(ratio > 25.0 && ratio < 40.0, "ratio {ratio}, errs {errs:?}");
     }
 
     #[test]
     fn tolerance_proportionality() {
         // Global error must fall roughly like tol^(5/6) or faster over 3 decades.
-        let e = |tol| {
-            adaptive_error(
-                &mut Dopri5::new(2, StepperOptions::with_tol(tol, tol)),
-                20.0,
-            )
-        };
-        let (e1, e2) = (e(1e-5), e(1e-8));
+        let [e1, e2] = errors_at_tolerances(|o| Dopri5::new(2, o), [1e-5, 1e-8], 20.0);
         assert!(e1 / e2 > 100.0, "{e1} {e2}");
         assert!(e2 < 1e-6, "{e2}");
     }
@@ -278,16 +227,11 @@ mod tests {
         let mut sys = HarmonicOscillator::new(1.0);
         let mut st = Dopri5::new(2, StepperOptions::with_tol(1e-8, 1e-8));
         let init = sys.y0();
-        st.reset(&mut sys, 0.0, &init);
-        while Stepper::<HarmonicOscillator>::t(&st) < 10.0 {
-            st.step(&mut sys, 10.0).unwrap();
-        }
-        let s = Stepper::<HarmonicOscillator>::stats(&st);
+        let (_, s) = run_to(&mut st, &mut sys, &init, 10.0);
         // 2 evaluations in reset (f0, first-step estimate) + 6 per attempt.
         assert_eq!(s.rhs_evals, 2 + 6 * (s.steps + s.rejected));
         assert_eq!(s.rhs_evals, sys.evals);
         assert!(s.steps > 10 && s.steps < 1000, "{s:?}");
-        assert_eq!(Stepper::<HarmonicOscillator>::t(&st), 10.0);
     }
 
     #[test]

@@ -39,9 +39,11 @@
 // Index loops mirror the published formulas.
 #![allow(clippy::needless_range_loop)]
 
-use super::adaptive::{all_finite, error_norm, Adaptive, ControlParams, RkScheme, SchemeInfo};
+use super::adaptive::{
+    add_matvec, all_finite, checked_error_norm, Adaptive, ControlParams, RkScheme, SchemeInfo, Step,
+};
 use super::phi::{PhiBlock, PhiSet};
-use super::{SplitSystem, Stats, Tolerances};
+use super::{SplitSystem, Stats};
 use std::cell::RefCell;
 
 /// The driver rounds step sizes down to 2^(k/4) s, so that the φ-functions of a few sizes
@@ -128,22 +130,9 @@ impl SchemeInfo for ExpRk43Scheme {
     }
     fn control() -> ControlParams {
         ControlParams {
-            expo: 0.25,
-            beta: 0.0,
-            fac_min: 0.2,
-            fac_max: 5.0,
-            hold_below: 1.0,
             step_grid: STEPS_PER_DOUBLING,
-            init_order: 4,
+            ..ControlParams::SPLIT_ORDER4
         }
-    }
-}
-
-fn matvec(a: &[f64], x: &[f64], out: &mut [f64]) {
-    let n = x.len();
-    for (i, o) in out.iter_mut().enumerate() {
-        let row = &a[i * n..(i + 1) * n];
-        *o = row.iter().zip(x).map(|(r, v)| r * v).sum();
     }
 }
 
@@ -332,7 +321,6 @@ impl ExpRk43Scheme {
 impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
     /// Reads A (and its active block), evaluates N(t, y) and f = A y + N.
     fn start(&mut self, sys: &mut S, t: f64, y: &[f64], stats: &mut Stats) -> bool {
-        let n = self.n;
         sys.linear_part(&mut self.a);
         let a_finite = self.block.set(&self.a);
         self.full.tau = f64::NAN;
@@ -349,10 +337,8 @@ impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
             self.refine(sys, t, y, stats);
         }
         self.interp.borrow_mut().0.set(&self.a);
-        matvec(&self.a, y, &mut self.f1);
-        for i in 0..n {
-            self.f1[i] += self.n1[i];
-        }
+        self.f1.copy_from_slice(&self.n1);
+        add_matvec(&self.a, y, &mut self.f1);
         self.dense[0].copy_from_slice(y);
         for d in &mut self.dense[1..] {
             d.fill(0.0);
@@ -367,52 +353,29 @@ impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
 
     fn eval_full(&mut self, sys: &mut S, t: f64, y: &[f64], f: &mut [f64]) {
         Self::eval_n(sys, &self.da, &self.fd_cols, t, y, f);
-        matvec(&self.a, y, &mut self.u);
-        for (fi, ui) in f.iter_mut().zip(self.u.iter()) {
-            *fi += ui;
-        }
+        add_matvec(&self.a, y, f);
     }
 
-    fn attempt(
-        &mut self,
-        sys: &mut S,
-        t: f64,
-        h: f64,
-        y: &[f64],
-        y_new: &mut [f64],
-        tol: &Tolerances,
-        stats: &mut Stats,
-    ) -> f64 {
-        self.prepare(h, stats);
-        self.stages(sys, t, h, y);
+    fn attempt(&mut self, sys: &mut S, at: &Step<'_>, yn: &mut [f64], stats: &mut Stats) -> f64 {
+        self.prepare(at.h, stats);
+        self.stages(sys, at.t, at.h, at.y);
         stats.rhs_evals += 4;
-        self.solution(y, y_new, h);
-        if !all_finite(y_new) || !all_finite(&self.err) {
-            return f64::NAN;
-        }
-        error_norm(&self.err, y, y_new, tol)
+        self.solution(at.y, yn, at.h);
+        checked_error_norm(&self.err, at.y, yn, &at.tol)
     }
 
     /// Stores the dense output and evaluates the next step's N and f at the new point.
     /// Returns false if N there is non-finite.
-    fn accept(
-        &mut self,
-        sys: &mut S,
-        _t: f64,
-        h: f64,
-        t_new: f64,
-        y: &[f64],
-        y_new: &[f64],
-        stats: &mut Stats,
-    ) -> bool {
+    fn accept(&mut self, sys: &mut S, at: &Step<'_>, y_new: &[f64], stats: &mut Stats) -> bool {
         // Next N₁ into u (scratch) before committing anything.
-        Self::eval_n(sys, &self.da, &self.fd_cols, t_new, y_new, &mut self.u);
+        Self::eval_n(sys, &self.da, &self.fd_cols, at.t_new, y_new, &mut self.u);
         stats.rhs_evals += 1;
         if !all_finite(&self.u) {
             return false;
         }
+        let h = at.h;
         let [d0, d1, d2, d3] = &mut self.dense;
-        d0.copy_from_slice(y);
+        d0.copy_from_slice(at.y);
         d1.copy_from_slice(&self.f1);
         let h2 = h * h;
         for i in 0..self.n {
@@ -422,10 +385,8 @@ impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
         }
         self.dense_h = h;
         self.n1.copy_from_slice(&self.u);
-        matvec(&self.a, y_new, &mut self.f1);
-        for i in 0..self.n {
-            self.f1[i] += self.n1[i];
-        }
+        self.f1.copy_from_slice(&self.n1);
+        add_matvec(&self.a, y_new, &mut self.f1);
         true
     }
 
@@ -450,15 +411,6 @@ mod tests {
     };
     use super::*;
 
-    /// Runs to `t_end`; returns (steps, evaluations, final state).
-    fn run<S: SplitSystem>(st: &mut ExpRk43, sys: &mut S, y0: &[f64], t_end: f64) -> Vec<f64> {
-        st.reset(sys, 0.0, y0);
-        while Stepper::<S>::t(st) < t_end {
-            st.step(sys, t_end).expect("integration failed");
-        }
-        Stepper::<S>::y(st).to_vec()
-    }
-
     #[test]
     fn fixed_step_order_four() {
         // NonlinearSplit has the exact solution x = 1/(1 + t), v = exp(-t) (see its doc); with
@@ -469,7 +421,7 @@ mod tests {
             .map(|&h| {
                 let mut sys = NonlinearSplit::default();
                 let init = sys.y0();
-                let y = run(&mut ExpRk43::new(2, fixed_opts(h)), &mut sys, &init, 4.0);
+                let (y, _) = run_to(&mut ExpRk43::new(2, fixed_opts(h)), &mut sys, &init, 4.0);
                 let ex = sys.exact(4.0);
                 (y[0] - ex[0]).abs().max((y[1] - ex[1]).abs())
             })
@@ -488,7 +440,7 @@ mod tests {
         let t_end = 100.0 * std::f64::consts::PI;
         let mut ho = HarmonicOscillator::new(1.0);
         let init = ho.y0();
-        let y = run(
+        let (y, _) = run_to(
             &mut ExpRk43::new(2, fixed_opts(t_end / 3.0)),
             &mut ho,
             &init,
@@ -502,7 +454,7 @@ mod tests {
         );
         let mut so = SplitOscillator::new(1.0, 0.5);
         let init = so.y0();
-        let y = run(
+        let (y, _) = run_to(
             &mut ExpRk43::new(2, fixed_opts(t_end / 7.0)),
             &mut so,
             &init,
@@ -516,7 +468,7 @@ mod tests {
         // Free fall (nilpotent A, constant N): exact in one step.
         let mut ff = FreeFall::new(9.81, 100.0);
         let init = ff.y0();
-        let y = run(&mut ExpRk43::new(2, fixed_opts(3.0)), &mut ff, &init, 3.0);
+        let (y, _) = run_to(&mut ExpRk43::new(2, fixed_opts(3.0)), &mut ff, &init, 3.0);
         assert!((y[0] - (100.0 - 0.5 * 9.81 * 9.0)).abs() < 1e-12, "{y:?}");
     }
 
@@ -534,7 +486,7 @@ mod tests {
             let tol = 1e-4;
             let mut st = ExpRk43::new(6, StepperOptions::with_tol(tol, tol));
             let mut sys = sys0.clone();
-            let y = run(&mut st, &mut sys, &sys0.y0(), sys0.t_end);
+            let (y, _) = run_to(&mut st, &mut sys, &sys0.y0(), sys0.t_end);
             let err = (0..6)
                 .map(|i| (y[i] - reference[i]).abs() / (1.0 + reference[i].abs()))
                 .fold(0.0, f64::max);
@@ -581,6 +533,25 @@ mod tests {
         assert!(worst < 3e-6, "{worst}");
     }
 
+    /// The first time in (0, `t_end`) at which y₀ crosses zero in direction `dir`, located on
+    /// the dense output of `st` started at (0, `y0`) to 1e-12 s.
+    fn first_zero_of_y0<S: SplitSystem>(
+        st: &mut ExpRk43,
+        sys: &mut S,
+        y0: &[f64],
+        t_end: f64,
+        dir: Direction,
+    ) -> f64 {
+        st.reset(sys, 0.0, y0);
+        let mut loc = EventLocator::new(2, 1);
+        let ev = |_: &mut S, _t: f64, y: &[f64], g: &mut [f64]| g[0] = y[0];
+        let r = solve_until(st, sys, t_end, &[dir], 1e-12, ev, &mut loc);
+        let Ok(StopReason::RootFound { t, .. }) = r else {
+            panic!("{r:?}")
+        };
+        t
+    }
+
     #[test]
     fn events_located_through_the_driver() {
         // x = cos t crosses zero at pi/2 and 3 pi/2 (exact), found on the dense output.
@@ -595,40 +566,13 @@ mod tests {
             },
         );
         let init = sys.y0();
-        st.reset(&mut sys, 0.0, &init);
-        let mut loc = EventLocator::new(2, 1);
-        let ev = |_: &mut SplitOscillator, _t: f64, y: &[f64], g: &mut [f64]| g[0] = y[0];
-        let r = solve_until(
-            &mut st,
-            &mut sys,
-            10.0,
-            &[Direction::Either],
-            1e-12,
-            ev,
-            &mut loc,
-        );
-        let Ok(StopReason::RootFound { t, .. }) = r else {
-            panic!("{r:?}")
-        };
+        let t = first_zero_of_y0(&mut st, &mut sys, &init, 10.0, Direction::Either);
         assert!((t - std::f64::consts::FRAC_PI_2).abs() < 1e-9, "{t}");
         // Free fall: ground impact at sqrt(2 h0 / g), also exact.
         let mut ff = FreeFall::new(9.81, 100.0);
         let mut st = ExpRk43::new(2, StepperOptions::with_tol(1e-6, 1e-6));
         let init = ff.y0();
-        st.reset(&mut ff, 0.0, &init);
-        let ev = |_: &mut FreeFall, _t: f64, y: &[f64], g: &mut [f64]| g[0] = y[0];
-        let r = solve_until(
-            &mut st,
-            &mut ff,
-            100.0,
-            &[Direction::Falling],
-            1e-12,
-            ev,
-            &mut loc,
-        );
-        let Ok(StopReason::RootFound { t, .. }) = r else {
-            panic!("{r:?}")
-        };
+        let t = first_zero_of_y0(&mut st, &mut ff, &init, 100.0, Direction::Falling);
         assert!((t - ff.impact_time()).abs() < 1e-9, "{t}");
     }
 
@@ -637,8 +581,7 @@ mod tests {
         let mut sys = NonlinearSplit::default();
         let mut st = ExpRk43::new(2, StepperOptions::with_tol(1e-8, 1e-8));
         let init = sys.y0();
-        run(&mut st, &mut sys, &init, 4.0);
-        let s = Stepper::<NonlinearSplit>::stats(&st);
+        let (_, s) = run_to(&mut st, &mut sys, &init, 4.0);
         // Reset: N(t0, y0), 2 differences (both variables are in A's block), the first-step
         // estimate; then 4 per attempt and 1 per accepted step (next first stage).
         assert_eq!(s.rhs_evals, 4 + 4 * (s.steps + s.rejected) + s.steps);

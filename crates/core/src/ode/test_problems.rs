@@ -6,7 +6,7 @@
 //! The helpers (`fixed_step_error`, `check_failures`, ...) panic on failure: they are test
 //! support, not part of the integration path.
 
-use super::{Dop853, OdeError, OdeSystem, SplitSystem, Stepper, StepperOptions};
+use super::{Dop853, OdeError, OdeSystem, SplitSystem, Stats, Stepper, StepperOptions};
 
 /// Exponential decay y' = -k y; exact y(t) = y0 exp(-k t). As a [`SplitSystem`] all of it is
 /// linear (A = -k, N = 0).
@@ -260,6 +260,32 @@ impl SplitSystem for NonlinearSplit {
     }
 }
 
+/// Implements a one-variable test system y' = f(t, y), counting its evaluations in `evals`,
+/// and as a [`SplitSystem`] all nonlinear (A = 0).
+macro_rules! scalar_nonlinear_system {
+    ($ty:ty, |$sys:ident, $t:ident, $y:ident| $f:expr) => {
+        impl OdeSystem for $ty {
+            fn dim(&self) -> usize {
+                1
+            }
+            fn rhs(&mut self, $t: f64, $y: &[f64], dydt: &mut [f64]) {
+                self.evals += 1;
+                let $sys = &*self;
+                dydt[0] = $f;
+            }
+        }
+
+        impl SplitSystem for $ty {
+            fn linear_part(&self, a: &mut [f64]) {
+                a[0] = 0.0;
+            }
+            fn nonlinear(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+                self.rhs(t, y, out);
+            }
+        }
+    };
+}
+
 /// Finite-time blow-up y' = y^2, y(0) = 1: exact y = 1/(1 - t), singular at t = 1. (A = 0.)
 #[derive(Clone, Debug, Default)]
 pub struct BlowUp {
@@ -267,24 +293,7 @@ pub struct BlowUp {
     pub evals: u64,
 }
 
-impl OdeSystem for BlowUp {
-    fn dim(&self) -> usize {
-        1
-    }
-    fn rhs(&mut self, _t: f64, y: &[f64], dydt: &mut [f64]) {
-        self.evals += 1;
-        dydt[0] = y[0] * y[0];
-    }
-}
-
-impl SplitSystem for BlowUp {
-    fn linear_part(&self, a: &mut [f64]) {
-        a[0] = 0.0;
-    }
-    fn nonlinear(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
-        self.rhs(t, y, out);
-    }
-}
+scalar_nonlinear_system!(BlowUp, |_sys, _t, y| y[0] * y[0]);
 
 /// y' = -y whose right-hand side returns NaN for t > `t_nan` (a model evaluated outside its
 /// domain). (A = 0.)
@@ -296,24 +305,11 @@ pub struct NanAfter {
     pub evals: u64,
 }
 
-impl OdeSystem for NanAfter {
-    fn dim(&self) -> usize {
-        1
-    }
-    fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
-        self.evals += 1;
-        dydt[0] = if t > self.t_nan { f64::NAN } else { -y[0] };
-    }
-}
-
-impl SplitSystem for NanAfter {
-    fn linear_part(&self, a: &mut [f64]) {
-        a[0] = 0.0;
-    }
-    fn nonlinear(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
-        self.rhs(t, y, out);
-    }
-}
+scalar_nonlinear_system!(NanAfter, |sys, t, y| if t > sys.t_nan {
+    f64::NAN
+} else {
+    -y[0]
+});
 
 /// Stiff-ish split problem mimicking the tether model: a damped fast oscillator x
 /// (omega = 1 rad/s, damping ratio `zeta`) driven by a slow sinusoid F cos(Omega t) and weakly
@@ -463,6 +459,42 @@ pub fn fixed_opts(h: f64) -> StepperOptions {
         h_max: h,
         ..StepperOptions::with_tol(1e6, 1e6)
     }
+}
+
+/// Integrates `sys` from (0, `y0`) to `t_end` with `st`; returns the final state and the
+/// stepper's counts.
+pub fn run_to<S: OdeSystem, St: Stepper<S>>(
+    st: &mut St,
+    sys: &mut S,
+    y0: &[f64],
+    t_end: f64,
+) -> (Vec<f64>, Stats) {
+    st.reset(sys, 0.0, y0);
+    while st.t() < t_end {
+        st.step(sys, t_end).expect("integration failed");
+    }
+    assert_eq!(st.t(), t_end, "the last step must end exactly at t_end");
+    (st.y().to_vec(), st.stats())
+}
+
+/// The ratio of the [`fixed_step_error`]s with fixed steps `h` and `h/2` over [0, `t_end`]
+/// (about 2^p for a method of order p), and the two errors.
+pub fn halving_ratio<St, F>(make: F, h: f64, t_end: f64) -> (f64, [f64; 2])
+where
+    St: Stepper<SplitOscillator>,
+    F: Fn(StepperOptions) -> St,
+{
+    let errs = [h, 0.5 * h].map(|h| fixed_step_error(&mut make(fixed_opts(h)), t_end));
+    (errs[0] / errs[1], errs)
+}
+
+/// The [`adaptive_error`]s over [0, `t_end`] at rtol = atol = each of `tols`.
+pub fn errors_at_tolerances<St, F>(make: F, tols: [f64; 2], t_end: f64) -> [f64; 2]
+where
+    St: Stepper<SplitOscillator>,
+    F: Fn(StepperOptions) -> St,
+{
+    tols.map(|tol| adaptive_error(&mut make(StepperOptions::with_tol(tol, tol)), t_end))
 }
 
 /// Integrates [`SplitOscillator`] (omega = 1, alpha = 0.5) from t = 0 to `t_end`; returns the
