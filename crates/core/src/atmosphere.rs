@@ -595,6 +595,17 @@ impl ModeChunk {
 mod tests {
     use super::*;
 
+    /// P_n(z) and P_n′(z) by the three-term recurrence (test only).
+    fn legendre(n: usize, z: f64) -> (f64, f64) {
+        let (mut p0, mut p1) = (1.0, z);
+        for k in 2..=n {
+            let p2 = ((2 * k - 1) as f64 * z * p1 - (k - 1) as f64 * p0) / k as f64;
+            p0 = p1;
+            p1 = p2;
+        }
+        (p1, n as f64 * (z * p1 - p0) / (z * z - 1.0))
+    }
+
     /// Gauss–Legendre nodes and weights on [-1, 1] (Newton on P_n; test only).
     fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
         let mut x = vec![0.0; n];
@@ -602,24 +613,12 @@ mod tests {
         for i in 0..n {
             let mut z = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
             loop {
-                let (mut p0, mut p1) = (1.0, z);
-                for k in 2..=n {
-                    let p2 = ((2 * k - 1) as f64 * z * p1 - (k - 1) as f64 * p0) / k as f64;
-                    p0 = p1;
-                    p1 = p2;
-                }
-                let dp = n as f64 * (z * p1 - p0) / (z * z - 1.0);
-                let dz = p1 / dp;
+                let (p, dp) = legendre(n, z);
+                let dz = p / dp;
                 z -= dz;
                 if dz.abs() < 1e-16 {
-                    // Recompute the derivative at the converged node for the weight.
-                    let (mut p0, mut p1) = (1.0, z);
-                    for k in 2..=n {
-                        let p2 = ((2 * k - 1) as f64 * z * p1 - (k - 1) as f64 * p0) / k as f64;
-                        p0 = p1;
-                        p1 = p2;
-                    }
-                    let dp = n as f64 * (z * p1 - p0) / (z * z - 1.0);
+                    // The derivative at the converged node for the weight.
+                    let (_, dp) = legendre(n, z);
                     x[i] = z;
                     w[i] = 2.0 / ((1.0 - z * z) * dp * dp);
                     break;
@@ -923,13 +922,7 @@ mod tests {
     #[test]
     fn integrals_random_property() {
         // xorshift64* so the test needs no dependency; fixed seed.
-        let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
-        let mut uniform = move || {
-            state ^= state >> 12;
-            state ^= state << 25;
-            state ^= state >> 27;
-            (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut uniform = crate::trig::test_uniform(0x9E37_79B9_7F4A_7C15);
         let atm = Atmosphere::vallado();
         let mut worst = [0.0f64; 2];
         for _ in 0..3000 {

@@ -93,6 +93,69 @@ struct Attitude {
     cc: f64,
 }
 
+/// Where one evaluation of the right-hand side writes.
+struct Sink<'a> {
+    /// dy/dt.
+    dy: &'a mut [f64],
+    /// The outputs at (t, y).
+    out: &'a mut Outputs,
+    /// If given, the right-hand side of the (u₁, q) mass-matrix system.
+    gen_forces: Option<&'a mut [f64; MAXN]>,
+}
+
+/// The generalized coordinates and speeds read from the state vector (docs/model.md §1).
+#[derive(Clone, Copy)]
+struct Coords<const N: usize> {
+    /// Deployed length ℓ [m].
+    l: f64,
+    /// Modal coordinates q_i [m].
+    q: [f64; N],
+    /// In-plane and out-of-plane angles α, β [rad].
+    alpha: f64,
+    beta: f64,
+    /// Reel rate u₁ [m/s] (0 with the drum locked or braked).
+    u1: f64,
+    /// Modal rates q̇_i [m/s].
+    uq: [f64; N],
+    /// Angle rates α̇, β̇ [rad/s].
+    ad: f64,
+    bd: f64,
+}
+
+impl<const N: usize> Coords<N> {
+    /// Reads the coordinates from `y` (laid out by [`StateLayout`] for ν = N); u₁ is 0 when
+    /// `locked`.
+    #[inline(always)]
+    fn read(y: &[f64], locked: bool) -> Self {
+        let sl = StateLayout::new(N);
+        Coords {
+            l: y[sl.length()],
+            q: y[sl.modal_coords()].try_into().expect("state length"),
+            alpha: y[sl.alpha()],
+            beta: y[sl.beta()],
+            u1: if locked { 0.0 } else { y[sl.reel_rate()] },
+            uq: y[sl.modal_rates()].try_into().expect("state length"),
+            ad: y[sl.alpha_rate()],
+            bd: y[sl.beta_rate()],
+        }
+    }
+}
+
+/// The loads of one evaluation that enter both the mass-matrix system and the tensions.
+#[derive(Clone, Copy)]
+struct Loads<const N: usize> {
+    /// K = β̇² + W² cos²β, W = α̇ − ω [1/s²].
+    kin: f64,
+    /// Generalized gravity forces.
+    grav: GenForces<N>,
+    /// Generalized aerodynamic forces.
+    aero: GenForces<N>,
+    /// Drum force T_c/r [N].
+    drum_force: f64,
+    /// Tether-aligned thrust τ [N].
+    tau: f64,
+}
+
 /// Mass integrals of the deployed tether and the satellite at one state (docs/model.md §1).
 #[derive(Clone, Copy)]
 struct MassIntegrals<const N: usize> {
@@ -171,8 +234,8 @@ pub struct Model {
 }
 
 impl Model {
-    /// Builds the model; `params` must have passed [`Params::validate`]. Over 80 lines: it
-    /// computes each constant once, in dependency order, and fills the fixed-size copies.
+    /// Builds the model; `params` must have passed [`Params::validate`]. Computes each constant
+    /// once, in dependency order, and fills the fixed-size copies used by `evaluate_n`.
     pub fn new(params: &Params) -> Self {
         let p = params;
         let nu = p.tether.modes;
@@ -188,62 +251,24 @@ impl Model {
         let cos1: Vec<f64> = gamma.iter().map(|gi| gi.cos()).collect();
         let m_total = m + rho * len + p.drum.inertia_kg_m2 / p.drum.radius_m.powi(2);
         let n = nu + 1;
-        let mut mass = vec![0.0; n * n];
-        mass[0] = m_total;
-        for i in 0..nu {
-            let c = m * sin1[i] + rho * len * (1.0 - cos1[i]) / gamma[i];
-            mass[i + 1] = c;
-            mass[(i + 1) * n] = c;
-            for j in 0..nu {
-                mass[(i + 1) * n + j + 1] =
-                    m * sin1[i] * sin1[j] + rho * sin_sin(gamma[i], gamma[j], len);
-            }
-        }
+        let mass = mass_matrix(m, rho, len, m_total, &gamma);
         let ea = p.tether.elastic_modulus_pa * area;
         let fa = p.tether.damping_pa_s * area;
-        let mut stiffness = vec![0.0; nu * nu];
-        for i in 0..nu {
-            for j in 0..nu {
-                stiffness[i * nu + j] =
-                    ea * gamma[i] * gamma[j] / (len * len) * cos_cos(gamma[i], gamma[j], len);
-            }
-        }
+        let stiffness = stiffness_matrix(ea, len, &gamma);
         let minv = invert(&mass, n);
         let mut mqq = vec![0.0; nu * nu];
         for i in 0..nu {
-            for j in 0..nu {
-                mqq[i * nu + j] = mass[(i + 1) * n + j + 1];
-            }
+            mqq[i * nu..(i + 1) * nu].copy_from_slice(&mass[(i + 1) * n + 1..(i + 2) * n]);
         }
         let minv_locked = invert(&mqq, nu);
         let (gl_x, gl_w) = gauss_legendre();
-        let mut ga = [0.0; MAXM];
-        let mut sin1a = [0.0; MAXM];
-        let mut cos1a = [0.0; MAXM];
-        let mut ka = [[0.0; MAXM]; MAXM];
-        let mut minv_a = [[0.0; MAXN]; MAXN];
-        let mut minv_locked_a = [[0.0; MAXM]; MAXM];
-        for i in 0..nu {
-            ga[i] = g[i];
-            sin1a[i] = sin1[i];
-            cos1a[i] = cos1[i];
-            for j in 0..nu {
-                ka[i][j] = stiffness[i * nu + j];
-                minv_locked_a[i][j] = minv_locked[i * nu + j];
-            }
-        }
-        for i in 0..n {
-            for j in 0..n {
-                minv_a[i][j] = minv[i * n + j];
-            }
-        }
         Model {
-            ga,
-            sin1a,
-            cos1a,
-            ka,
-            minv_a,
-            minv_locked_a,
+            ga: padded(&g),
+            sin1a: padded(&sin1),
+            cos1a: padded(&cos1),
+            ka: padded_square(&stiffness, nu),
+            minv_a: padded_square(&minv, n),
+            minv_locked_a: padded_square(&minv_locked, nu),
             nu,
             params: p.clone(),
             omega,
@@ -530,151 +555,144 @@ impl Model {
         out: &mut Outputs,
         gen_forces: Option<&mut [f64; crate::params::MAX_MODES + 1]>,
     ) {
+        let sink = Sink {
+            dy,
+            out,
+            gen_forces,
+        };
         match self.nu {
-            1 => self.evaluate_n::<1>(t, y, latches, dy, out, gen_forces),
-            2 => self.evaluate_n::<2>(t, y, latches, dy, out, gen_forces),
-            3 => self.evaluate_n::<3>(t, y, latches, dy, out, gen_forces),
-            4 => self.evaluate_n::<4>(t, y, latches, dy, out, gen_forces),
-            5 => self.evaluate_n::<5>(t, y, latches, dy, out, gen_forces),
-            6 => self.evaluate_n::<6>(t, y, latches, dy, out, gen_forces),
-            7 => self.evaluate_n::<7>(t, y, latches, dy, out, gen_forces),
-            8 => self.evaluate_n::<8>(t, y, latches, dy, out, gen_forces),
+            1 => self.evaluate_n::<1>(t, y, latches, sink),
+            2 => self.evaluate_n::<2>(t, y, latches, sink),
+            3 => self.evaluate_n::<3>(t, y, latches, sink),
+            4 => self.evaluate_n::<4>(t, y, latches, sink),
+            5 => self.evaluate_n::<5>(t, y, latches, sink),
+            6 => self.evaluate_n::<6>(t, y, latches, sink),
+            7 => self.evaluate_n::<7>(t, y, latches, sink),
+            8 => self.evaluate_n::<8>(t, y, latches, sink),
             nu => panic!("tether.modes = {nu} outside 1..={MAXM}"),
         }
     }
 
     /// [`Model::evaluate`] for ν = N: fixed-size arrays, so the loops unroll and carry no
     /// bounds checks. The arithmetic is exactly that of the general form. Reads the state, then
-    /// the steps of docs/model.md §1–4 as inlined helpers ([`Model::modal_integrals`],
+    /// the steps of docs/model.md §1–5 as inlined helpers ([`Model::modal_integrals`],
     /// [`Model::gravity`], [`Model::aerodynamics`], [`Model::thrust_laws`],
-    /// [`Model::torque_law`]), then solves the mass-matrix system and fills the outputs. It is
-    /// longer than the usual 80 lines because the reading of the state, the assembly of the
-    /// mass-matrix right-hand side and the writing of every derivative and output stay in one
-    /// place, in the order of the state table; all physics is in the helpers.
+    /// [`Model::torque_law`], [`Model::mass_matrix_rhs`], [`Model::accelerations`],
+    /// [`attitude_accels`], [`Model::tensions`]), then writes the derivatives and outputs.
     #[inline(always)]
-    fn evaluate_n<const N: usize>(
-        &self,
-        t: f64,
-        y: &[f64],
-        latches: &Latches,
-        dy: &mut [f64],
-        out: &mut Outputs,
-        gen_forces: Option<&mut [f64; crate::params::MAX_MODES + 1]>,
-    ) {
-        let p = &self.params;
-        let nu = N;
-        let m = p.satellite.mass_kg;
-        let rho = p.tether.linear_density_kg_per_m;
-        let len = p.tether.length_m;
-        let om = self.omega;
-
-        let sl = StateLayout::new(N);
-        let l = y[sl.length()];
-        let q: &[f64; N] = y[sl.modal_coords()].try_into().expect("state length");
-        let (alpha, beta) = (y[sl.alpha()], y[sl.beta()]);
-        let locked = p.drum.locked || latches.brake;
-        let u1 = if locked { 0.0 } else { y[sl.reel_rate()] };
-        let uq: &[f64; N] = y[sl.modal_rates()].try_into().expect("state length");
-        let (ad, bd) = (y[sl.alpha_rate()], y[sl.beta_rate()]);
-
-        let ints = self.modal_integrals::<N>(len - l, l, u1, q, uq);
-        let (sa, ca) = self.trig.sin_cos(alpha);
-        let (sb, cb) = self.trig.sin_cos(beta);
-        let att = Attitude {
-            sa,
-            ca,
-            sb,
-            cb,
-            cc: ca * cb,
+    fn evaluate_n<const N: usize>(&self, t: f64, y: &[f64], latches: &Latches, sink: Sink<'_>) {
+        let Sink {
+            dy,
+            out,
+            gen_forces,
+        } = sink;
+        let locked = self.params.drum.locked || latches.brake;
+        let c = Coords::<N>::read(y, locked);
+        let ints =
+            self.modal_integrals::<N>(self.params.tether.length_m - c.l, c.l, c.u1, &c.q, &c.uq);
+        let att = self.attitude(c.alpha, c.beta);
+        let w = c.ad - self.omega;
+        let (f1, f2, tau) = self.thrust_laws(latches, &ints, att.cb, c.l, c.u1, c.ad, c.bd);
+        let angles = [c.alpha, c.beta, c.ad, c.bd];
+        let (lc, drum_force) = self.torque_law(t, latches, c.l, c.u1, angles, tau);
+        let loads = Loads {
+            kin: c.bd * c.bd + w * w * att.cb * att.cb,
+            grav: self.gravity::<N>(&ints, &att, c.l, &c.q),
+            aero: self.aerodynamics::<N>(t, &ints, &att, c.l, &c.q),
+            drum_force,
+            tau,
         };
-        let w = ad - om;
-        let kin = bd * bd + w * w * cb * cb;
-        let grav = self.gravity::<N>(&ints, &att, l, q);
-        let aero = self.aerodynamics::<N>(t, &ints, &att, l, q);
-        let (g1, gq, g_alpha, g_beta, g3_sat) =
-            (grav.axial, grav.modal, grav.alpha, grav.beta, grav.sat);
-        let (q1a, qqa, qaa, qba, aero3_sat) =
-            (aero.axial, aero.modal, aero.alpha, aero.beta, aero.sat);
-        let (f1, f2, tau) = self.thrust_laws(latches, &ints, cb, l, u1, ad, bd);
-        let (lc, drum_force) = self.torque_law(t, latches, l, u1, [alpha, beta, ad, bd], tau);
-        let MassIntegrals {
-            ce,
-            phi_int,
-            y_l,
-            i1,
-            i2,
-            i3,
-            i3i,
-            ..
-        } = ints;
-
-        // --- Mass-matrix system for (u̇₁, q̈).
-        let n = nu + 1;
-        let mut rhs = [0.0; MAXN];
-        rhs[0] = kin * i1 + g1 + q1a + drum_force + tau;
-        for i in 0..nu {
-            let mut el = 0.0;
-            for j in 0..nu {
-                let k = self.ka[i][j];
-                el += k * q[j] + k * (self.fa / self.ea) * uq[j];
-            }
-            rhs[i + 1] = kin * i3i[i] + gq[i] + qqa[i] + tau * self.sin1a[i] - el;
-        }
+        let rhs = self.mass_matrix_rhs::<N>(&c, &ints, &loads);
         let (acc, brake_force) = self.accelerations::<N>(&rhs, locked, latches.brake);
-
-        // --- Angles.
-        let tb = sb / cb;
-        let q_alpha = g_alpha + qaa + y_l * cb * f1;
-        let q_beta = g_beta + qba - y_l * f2;
-        let add = 2.0 * w * bd * tb - 2.0 * (i3 / i2) * w + q_alpha / (i2 * cb * cb);
-        let bdd = -w * w * sb * cb - 2.0 * (i3 / i2) * bd + q_beta / i2;
-
-        // --- Derivatives.
-        dy[sl.length()] = u1;
-        for i in 0..nu {
-            dy[sl.modal(i)] = uq[i];
-            dy[sl.modal_rate(i)] = acc[i + 1];
-        }
-        dy[sl.alpha()] = ad;
-        dy[sl.beta()] = bd;
-        dy[sl.reel_rate()] = acc[0];
-        dy[sl.alpha_rate()] = add;
-        dy[sl.beta_rate()] = bdd;
-        dy[sl.impulse_inplane()] = f1.abs();
-        dy[sl.impulse_outofplane()] = f2.abs();
-        dy[sl.impulse_axial()] = tau;
-
-        // --- Tensions.
-        // Momentum balance along b3 of the deployed tether + satellite (material accelerations):
-        let mut dep_acc = rho * l * acc[0] + m * acc[0];
-        let mut wdd_l = 0.0;
-        for i in 0..nu {
-            dep_acc += rho * phi_int[i] * acc[i + 1];
-            wdd_l += self.sin1a[i] * acc[i + 1];
-        }
-        dep_acc += m * wdd_l;
-        out.tension_exit_n = kin * i1 + g1 + q1a + tau - dep_acc;
-        out.tension_sat_n = m * (kin * y_l + g3_sat - (acc[0] + wdd_l)) + tau + aero3_sat;
-        let mut te = 0.0;
-        let mut ts = 0.0;
-        for i in 0..nu {
-            let strain = self.ea * q[i] + self.fa * uq[i];
-            te += strain * self.ga[i] * ce[i];
-            ts += strain * self.ga[i] * self.cos1a[i];
-        }
-        out.tension_exit_modal_n = te;
-        out.tension_sat_modal_n = ts;
+        let q_alpha = loads.grav.alpha + loads.aero.alpha + ints.y_l * att.cb * f1;
+        let q_beta = loads.grav.beta + loads.aero.beta - ints.y_l * f2;
+        let (add, bdd) = attitude_accels(&att, &ints, w, c.bd, q_alpha, q_beta);
+        write_derivatives::<N>(dy, &c, &acc, [add, bdd], [f1, f2, tau]);
+        self.tensions::<N>(&c, &ints, &loads, &acc, out);
         out.thrust_inplane_n = f1;
         out.thrust_outofplane_n = f2;
         out.thrust_axial_n = tau;
         out.commanded_length_m = lc;
         out.drum_force_n = drum_force;
-        out.distance_m = y_l;
+        out.distance_m = ints.y_l;
         out.brake_force_n = brake_force;
         out.satellite_altitude_m = self.satellite_altitude_m(y);
         if let Some(gf) = gen_forces {
-            gf[..n].copy_from_slice(&rhs[..n]);
+            gf[..N + 1].copy_from_slice(&rhs[..N + 1]);
         }
+    }
+
+    /// Sines and cosines of the attitude angles (α, β) from the model's trigonometric table.
+    #[inline(always)]
+    fn attitude(&self, alpha: f64, beta: f64) -> Attitude {
+        let (sa, ca) = self.trig.sin_cos(alpha);
+        let (sb, cb) = self.trig.sin_cos(beta);
+        Attitude {
+            sa,
+            ca,
+            sb,
+            cb,
+            cc: ca * cb,
+        }
+    }
+
+    /// The right-hand side of the mass-matrix system for (u̇₁, q̈) (docs/model.md §3):
+    /// K·I₁ + G₁ + Q₁ᵃ + T_c/r + τ and K·I_{3+i} + G_i + Q_iᵃ + τ φ_i(1) − Σ_j (K_ij q_j + C_ij q̇_j).
+    #[inline(always)]
+    fn mass_matrix_rhs<const N: usize>(
+        &self,
+        c: &Coords<N>,
+        ints: &MassIntegrals<N>,
+        f: &Loads<N>,
+    ) -> [f64; MAXN] {
+        let mut rhs = [0.0; MAXN];
+        rhs[0] = f.kin * ints.i1 + f.grav.axial + f.aero.axial + f.drum_force + f.tau;
+        for i in 0..N {
+            let mut el = 0.0;
+            for j in 0..N {
+                let k = self.ka[i][j];
+                el += k * c.q[j] + k * (self.fa / self.ea) * c.uq[j];
+            }
+            rhs[i + 1] =
+                f.kin * ints.i3i[i] + f.grav.modal[i] + f.aero.modal[i] + f.tau * self.sin1a[i]
+                    - el;
+        }
+        rhs
+    }
+
+    /// Tensions at the drum exit and at the satellite (docs/model.md §5): the momentum balance
+    /// along b₃ of the deployed tether and the satellite (material accelerations), and the
+    /// modal strain forces EA q + F q̇ at both ends.
+    #[inline(always)]
+    fn tensions<const N: usize>(
+        &self,
+        c: &Coords<N>,
+        ints: &MassIntegrals<N>,
+        f: &Loads<N>,
+        acc: &[f64; MAXN],
+        out: &mut Outputs,
+    ) {
+        let m = self.params.satellite.mass_kg;
+        let rho = self.params.tether.linear_density_kg_per_m;
+        let mut dep_acc = rho * c.l * acc[0] + m * acc[0];
+        let mut wdd_l = 0.0;
+        for i in 0..N {
+            dep_acc += rho * ints.phi_int[i] * acc[i + 1];
+            wdd_l += self.sin1a[i] * acc[i + 1];
+        }
+        dep_acc += m * wdd_l;
+        out.tension_exit_n = f.kin * ints.i1 + f.grav.axial + f.aero.axial + f.tau - dep_acc;
+        out.tension_sat_n =
+            m * (f.kin * ints.y_l + f.grav.sat - (acc[0] + wdd_l)) + f.tau + f.aero.sat;
+        let mut te = 0.0;
+        let mut ts = 0.0;
+        for i in 0..N {
+            let strain = self.ea * c.q[i] + self.fa * c.uq[i];
+            te += strain * self.ga[i] * ints.ce[i];
+            ts += strain * self.ga[i] * self.cos1a[i];
+        }
+        out.tension_exit_modal_n = te;
+        out.tension_sat_modal_n = ts;
     }
 
     /// Solves the mass-matrix system (docs/model.md §3) M [u̇₁; q̈] = rhs with the constant
@@ -1178,6 +1196,51 @@ impl Model {
     }
 }
 
+/// The attitude equations (docs/model.md §3): α̈ = 2 W β̇ tan β − 2 (I₃/I₂) W +
+/// Q_α/(I₂ cos²β) and β̈ = −W² sin β cos β − 2 (I₃/I₂) β̇ + Q_β/I₂, W = α̇ − ω.
+#[inline(always)]
+fn attitude_accels<const N: usize>(
+    att: &Attitude,
+    ints: &MassIntegrals<N>,
+    w: f64,
+    bd: f64,
+    q_alpha: f64,
+    q_beta: f64,
+) -> (f64, f64) {
+    let (sb, cb, i2, i3) = (att.sb, att.cb, ints.i2, ints.i3);
+    let tb = sb / cb;
+    let add = 2.0 * w * bd * tb - 2.0 * (i3 / i2) * w + q_alpha / (i2 * cb * cb);
+    let bdd = -w * w * sb * cb - 2.0 * (i3 / i2) * bd + q_beta / i2;
+    (add, bdd)
+}
+
+/// Writes dy/dt in the order of the state table: the rates of the coordinates, the
+/// accelerations `acc` = (u̇₁, q̈), `angle_acc` = (α̈, β̈), and the impulse rates |F₁|, |F₂|, τ
+/// from `thrust` = (F₁, F₂, τ).
+#[inline(always)]
+fn write_derivatives<const N: usize>(
+    dy: &mut [f64],
+    c: &Coords<N>,
+    acc: &[f64; MAXN],
+    angle_acc: [f64; 2],
+    thrust: [f64; 3],
+) {
+    let sl = StateLayout::new(N);
+    dy[sl.length()] = c.u1;
+    for i in 0..N {
+        dy[sl.modal(i)] = c.uq[i];
+        dy[sl.modal_rate(i)] = acc[i + 1];
+    }
+    dy[sl.alpha()] = c.ad;
+    dy[sl.beta()] = c.bd;
+    dy[sl.reel_rate()] = acc[0];
+    dy[sl.alpha_rate()] = angle_acc[0];
+    dy[sl.beta_rate()] = angle_acc[1];
+    dy[sl.impulse_inplane()] = thrust[0].abs();
+    dy[sl.impulse_outofplane()] = thrust[1].abs();
+    dy[sl.impulse_axial()] = thrust[2];
+}
+
 /// ∫₀ᴸ sin(γ_i x/L) sin(γ_j x/L) dx.
 fn sin_sin(gi: f64, gj: f64, len: f64) -> f64 {
     if (gi - gj).abs() < 1e-12 {
@@ -1261,6 +1324,55 @@ pub fn modal_roots(mu: f64, n: usize) -> Vec<f64> {
             0.5 * (a + b)
         })
         .collect()
+}
+
+/// The constant mass matrix of (u₁, q̇) (docs/model.md §3), row-major (ν+1)² [kg]:
+/// M₀₀ = m + ρL + J/r² (`m_total`), M₀ᵢ = m sin γ_i + ρL(1 − cos γ_i)/γ_i,
+/// M_ij = m sin γ_i sin γ_j + ρ∫₀ᴸ φ_iφ_j.
+fn mass_matrix(m: f64, rho: f64, len: f64, m_total: f64, gamma: &[f64]) -> Vec<f64> {
+    let nu = gamma.len();
+    let n = nu + 1;
+    let mut mass = vec![0.0; n * n];
+    mass[0] = m_total;
+    for i in 0..nu {
+        let c = m * gamma[i].sin() + rho * len * (1.0 - gamma[i].cos()) / gamma[i];
+        mass[i + 1] = c;
+        mass[(i + 1) * n] = c;
+        for j in 0..nu {
+            mass[(i + 1) * n + j + 1] =
+                m * gamma[i].sin() * gamma[j].sin() + rho * sin_sin(gamma[i], gamma[j], len);
+        }
+    }
+    mass
+}
+
+/// The modal stiffness K_ij = EA ∫₀ᴸ φ_i′φ_j′ (docs/model.md §3), row-major ν² [N/m].
+fn stiffness_matrix(ea: f64, len: f64, gamma: &[f64]) -> Vec<f64> {
+    let nu = gamma.len();
+    let mut stiffness = vec![0.0; nu * nu];
+    for i in 0..nu {
+        for j in 0..nu {
+            stiffness[i * nu + j] =
+                ea * gamma[i] * gamma[j] / (len * len) * cos_cos(gamma[i], gamma[j], len);
+        }
+    }
+    stiffness
+}
+
+/// `v` (at most `K` long) in a zero-padded fixed-size array.
+fn padded<const K: usize>(v: &[f64]) -> [f64; K] {
+    let mut a = [0.0; K];
+    a[..v.len()].copy_from_slice(v);
+    a
+}
+
+/// The row-major n×n matrix `v` (n ≤ `K`) in a zero-padded fixed-size array.
+fn padded_square<const K: usize>(v: &[f64], n: usize) -> [[f64; K]; K] {
+    let mut a = [[0.0; K]; K];
+    for (row, src) in a.iter_mut().zip(v.chunks_exact(n.max(1))) {
+        row[..n].copy_from_slice(src);
+    }
+    a
 }
 
 /// Inverse of a small dense matrix by Gauss–Jordan with partial pivoting.

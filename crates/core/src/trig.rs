@@ -124,6 +124,19 @@ impl TrigTable {
     }
 }
 
+/// A uniform variate in [0, 1) from xorshift64* with a fixed `seed`, so the property tests of
+/// the tables need no dependency (test only).
+#[cfg(test)]
+pub(crate) fn test_uniform(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = seed;
+    move || {
+        state ^= state >> 12;
+        state ^= state << 25;
+        state ^= state >> 27;
+        (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -134,13 +147,7 @@ mod tests {
         // fast range, relative <= 3e-16 for |x| < pi/128 where the table entry
         // is (0, 1).
         let trig = TrigTable::new();
-        let mut state: u64 = 0x1234_5678_9ABC_DEF1;
-        let mut uniform = move || {
-            state ^= state >> 12;
-            state ^= state << 25;
-            state ^= state >> 27;
-            (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut uniform = test_uniform(0x1234_5678_9ABC_DEF1);
         let mut worst = 0.0f64;
         for i in 0..300_000 {
             let x = match i % 3 {
