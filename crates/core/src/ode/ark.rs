@@ -2,7 +2,7 @@
 //! [`SplitSystem`]s y' = A y + N(t, y) with constant A: the ESDIRK tableau (L-stable, stiffly
 //! accurate, gamma = 1/4) integrates `A y`, the explicit tableau integrates `N`. Because A is
 //! constant every implicit stage is one LINEAR solve with `I - h*gamma*A`, LU-factorised
-//! (partial pivoting, preallocated) once per new step size. Embedded 3rd-order error estimate,
+//! (nalgebra's partial-pivoting Gauss steps on a preallocated matrix) once per new step size. Embedded 3rd-order error estimate,
 //! and Kennedy & Carpenter's 3rd-order dense output; the step-size control is the shared
 //! [`Adaptive`] driver.
 //!
@@ -21,6 +21,8 @@ use super::adaptive::{
     RkScheme, SchemeInfo, Step,
 };
 use super::{SplitSystem, Stats};
+use nalgebra::linalg::{gauss_step, gauss_step_swap};
+use nalgebra::{DMatrix, DVectorViewMut};
 
 const S: usize = 6;
 /// Diagonal of the ESDIRK tableau.
@@ -104,8 +106,10 @@ pub struct Ark436Scheme {
     n: usize,
     /// A, row-major n*n.
     a: Vec<f64>,
-    /// LU factors of I - h*GAMMA*A (row-major, unit lower L below the diagonal).
-    lu: Vec<f64>,
+    /// LU factors of I - h*GAMMA*A (unit lower L below the diagonal), by nalgebra's Gauss
+    /// steps in place (no allocation per factorisation).
+    lu: DMatrix<f64>,
+    /// Row swapped with row k at step k of the factorisation.
     piv: Vec<usize>,
     /// Step size of the current factorisation (NaN = none).
     h_lu: f64,
@@ -126,7 +130,7 @@ impl SchemeInfo for Ark436Scheme {
         Ark436Scheme {
             n: dim,
             a: vec![0.0; dim * dim],
-            lu: vec![0.0; dim * dim],
+            lu: DMatrix::zeros(dim, dim),
             piv: vec![0; dim],
             h_lu: f64::NAN,
             lu_ok: false,
@@ -146,8 +150,8 @@ impl SchemeInfo for Ark436Scheme {
 }
 
 impl Ark436Scheme {
-    /// Factorises M = I - h*GAMMA*A in place with partial pivoting. Returns false if M is
-    /// singular or non-finite.
+    /// Factorises M = I - h*GAMMA*A in place with partial pivoting (nalgebra's `LU::new`
+    /// algorithm on a preallocated matrix). Returns false if M is singular or non-finite.
     fn factor(&mut self, h: f64, stats: &mut Stats) -> bool {
         let n = self.n;
         stats.lu_decomps += 1;
@@ -156,38 +160,22 @@ impl Ark436Scheme {
         for i in 0..n {
             for j in 0..n {
                 let d = if i == j { 1.0 } else { 0.0 };
-                m[i * n + j] = d - h * GAMMA * self.a[i * n + j];
+                m[(i, j)] = d - h * GAMMA * self.a[i * n + j];
             }
         }
+        self.lu_ok = false;
         for k in 0..n {
-            let mut p = k;
-            let mut best = m[k * n + k].abs();
-            for i in k + 1..n {
-                let v = m[i * n + k].abs();
-                if v > best {
-                    best = v;
-                    p = i;
-                }
-            }
-            if best == 0.0 || !best.is_finite() {
-                self.lu_ok = false;
+            let p = m.view_range(k.., k).icamax() + k;
+            let diag = m[(p, k)];
+            if diag == 0.0 || !diag.is_finite() {
                 return false;
             }
             self.piv[k] = p;
-            if p != k {
-                for j in 0..n {
-                    m.swap(k * n + j, p * n + j);
-                }
-            }
-            let inv = 1.0 / m[k * n + k];
-            for i in k + 1..n {
-                let l = m[i * n + k] * inv;
-                m[i * n + k] = l;
-                if l != 0.0 {
-                    for j in k + 1..n {
-                        m[i * n + j] -= l * m[k * n + j];
-                    }
-                }
+            if p == k {
+                gauss_step(m, diag, k);
+            } else {
+                m.columns_range_mut(..k).swap_rows(k, p);
+                gauss_step_swap(m, diag, k, p);
             }
         }
         self.lu_ok = true;
@@ -220,25 +208,14 @@ impl Ark436Scheme {
     }
 
     /// Solves M x = b in place (b in `x`) with the stored factors.
-    fn solve(lu: &[f64], piv: &[usize], x: &mut [f64]) {
+    fn solve(lu: &DMatrix<f64>, piv: &[usize], x: &mut [f64]) {
+        for (k, &p) in piv.iter().enumerate() {
+            x.swap(k, p);
+        }
         let n = x.len();
-        for k in 0..n {
-            x.swap(k, piv[k]);
-        }
-        for i in 0..n {
-            let mut s = x[i];
-            for j in 0..i {
-                s -= lu[i * n + j] * x[j];
-            }
-            x[i] = s;
-        }
-        for i in (0..n).rev() {
-            let mut s = x[i];
-            for j in i + 1..n {
-                s -= lu[i * n + j] * x[j];
-            }
-            x[i] = s / lu[i * n + i];
-        }
+        let mut v = DVectorViewMut::from_slice(x, n);
+        lu.solve_lower_triangular_with_diag_mut(&mut v, 1.0);
+        lu.solve_upper_triangular_mut(&mut v);
     }
 }
 
