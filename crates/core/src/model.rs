@@ -1375,39 +1375,16 @@ fn padded_square<const K: usize>(v: &[f64], n: usize) -> [[f64; K]; K] {
     a
 }
 
-/// Inverse of a small dense matrix by Gauss–Jordan with partial pivoting.
+/// Inverse of a small symmetric positive-definite matrix (row-major n×n) by nalgebra's
+/// Cholesky factorisation. A matrix that is not positive definite (not reachable from
+/// validated parameters: it is the Gram matrix of the kinetic energy) gives NaN entries, which
+/// [`Model::initial_state_problem`] reports.
 fn invert(a: &[f64], n: usize) -> Vec<f64> {
-    let mut m = a.to_vec();
-    let mut inv = vec![0.0; n * n];
-    for i in 0..n {
-        inv[i * n + i] = 1.0;
+    let m = nalgebra::DMatrix::from_row_slice(n, n, a);
+    match nalgebra::Cholesky::new(m) {
+        Some(c) => c.inverse().transpose().as_slice().to_vec(),
+        None => vec![f64::NAN; n * n],
     }
-    for col in 0..n {
-        let piv = (col..n)
-            .max_by(|&i, &j| m[i * n + col].abs().total_cmp(&m[j * n + col].abs()))
-            .unwrap_or(col);
-        for k in 0..n {
-            m.swap(col * n + k, piv * n + k);
-            inv.swap(col * n + k, piv * n + k);
-        }
-        let d = m[col * n + col];
-        for k in 0..n {
-            m[col * n + k] /= d;
-            inv[col * n + k] /= d;
-        }
-        for r in 0..n {
-            if r != col {
-                let f = m[r * n + col];
-                if f != 0.0 {
-                    for k in 0..n {
-                        m[r * n + k] -= f * m[col * n + k];
-                        inv[r * n + k] -= f * inv[col * n + k];
-                    }
-                }
-            }
-        }
-    }
-    inv
 }
 
 /// Nodes and weights of 8-point Gauss–Legendre on [−1, 1] (Abramowitz & Stegun Table 25.4).
@@ -1451,6 +1428,37 @@ mod tests {
                 assert!(*gk > k as f64 * std::f64::consts::PI);
             }
         }
+    }
+
+    #[test]
+    fn mass_matrix_inverses_are_inverses() {
+        // M·M⁻¹ = I to round-off for the full (u₁, q̇) matrix and the locked modal block, for
+        // every ν; a matrix that is not positive definite gives NaN rather than garbage.
+        for nu in 1..=MAXM {
+            let mut p = Params::paper_thrust();
+            p.tether.modes = nu;
+            let model = Model::new(&p);
+            let n = nu + 1;
+            for i in 0..n {
+                for j in 0..n {
+                    let mm: f64 = (0..n)
+                        .map(|k| model.mass[i * n + k] * model.minv[k * n + j])
+                        .sum();
+                    let id = if i == j { 1.0 } else { 0.0 };
+                    assert!((mm - id).abs() < 1e-12, "nu {nu} ({i}, {j}): {mm}");
+                }
+            }
+            for i in 0..nu {
+                for j in 0..nu {
+                    let mm: f64 = (0..nu)
+                        .map(|k| model.mass[(i + 1) * n + k + 1] * model.minv_locked[k * nu + j])
+                        .sum();
+                    let id = if i == j { 1.0 } else { 0.0 };
+                    assert!((mm - id).abs() < 1e-12, "locked nu {nu} ({i}, {j}): {mm}");
+                }
+            }
+        }
+        assert!(invert(&[1.0, 2.0, 2.0, 1.0], 2).iter().all(|v| v.is_nan()));
     }
 
     #[test]
