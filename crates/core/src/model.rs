@@ -141,9 +141,12 @@ impl<const N: usize> Coords<N> {
     }
 }
 
-/// The loads of one evaluation that enter both the mass-matrix system and the tensions.
+/// The mass integrals and loads of one evaluation that enter both the mass-matrix system and
+/// the tensions.
 #[derive(Clone, Copy)]
-struct Loads<const N: usize> {
+struct Loads<'a, const N: usize> {
+    /// The mass integrals at this state.
+    ints: &'a MassIntegrals<N>,
     /// K = β̇² + W² cos²β, W = α̇ − ω [1/s²].
     kin: f64,
     /// Generalized gravity forces.
@@ -596,19 +599,20 @@ impl Model {
         let angles = [c.alpha, c.beta, c.ad, c.bd];
         let (lc, drum_force) = self.torque_law(t, latches, c.l, c.u1, angles, tau);
         let loads = Loads {
+            ints: &ints,
             kin: c.bd * c.bd + w * w * att.cb * att.cb,
             grav: self.gravity::<N>(&ints, &att, c.l, &c.q),
             aero: self.aerodynamics::<N>(t, &ints, &att, c.l, &c.q),
             drum_force,
             tau,
         };
-        let rhs = self.mass_matrix_rhs::<N>(&c, &ints, &loads);
+        let rhs = self.mass_matrix_rhs::<N>(&c, &loads);
         let (acc, brake_force) = self.accelerations::<N>(&rhs, locked, latches.brake);
         let q_alpha = loads.grav.alpha + loads.aero.alpha + ints.y_l * att.cb * f1;
         let q_beta = loads.grav.beta + loads.aero.beta - ints.y_l * f2;
         let (add, bdd) = attitude_accels(&att, &ints, w, c.bd, q_alpha, q_beta);
         write_derivatives::<N>(dy, &c, &acc, [add, bdd], [f1, f2, tau]);
-        self.tensions::<N>(&c, &ints, &loads, &acc, out);
+        self.tensions::<N>(&c, &loads, &acc, out);
         out.thrust_inplane_n = f1;
         out.thrust_outofplane_n = f2;
         out.thrust_axial_n = tau;
@@ -639,12 +643,8 @@ impl Model {
     /// The right-hand side of the mass-matrix system for (u̇₁, q̈) (docs/model.md §3):
     /// K·I₁ + G₁ + Q₁ᵃ + T_c/r + τ and K·I_{3+i} + G_i + Q_iᵃ + τ φ_i(1) − Σ_j (K_ij q_j + C_ij q̇_j).
     #[inline(always)]
-    fn mass_matrix_rhs<const N: usize>(
-        &self,
-        c: &Coords<N>,
-        ints: &MassIntegrals<N>,
-        f: &Loads<N>,
-    ) -> [f64; MAXN] {
+    fn mass_matrix_rhs<const N: usize>(&self, c: &Coords<N>, f: &Loads<'_, N>) -> [f64; MAXN] {
+        let ints = f.ints;
         let mut rhs = [0.0; MAXN];
         rhs[0] = f.kin * ints.i1 + f.grav.axial + f.aero.axial + f.drum_force + f.tau;
         for i in 0..N {
@@ -667,11 +667,11 @@ impl Model {
     fn tensions<const N: usize>(
         &self,
         c: &Coords<N>,
-        ints: &MassIntegrals<N>,
-        f: &Loads<N>,
+        f: &Loads<'_, N>,
         acc: &[f64; MAXN],
         out: &mut Outputs,
     ) {
+        let ints = f.ints;
         let m = self.params.satellite.mass_kg;
         let rho = self.params.tether.linear_density_kg_per_m;
         let mut dep_acc = rho * c.l * acc[0] + m * acc[0];
