@@ -105,28 +105,28 @@ struct Sink<'a> {
 
 /// The generalized coordinates and speeds read from the state vector (docs/model.md §1).
 #[derive(Clone, Copy)]
-struct Coords<const N: usize> {
+struct Coords<'a, const N: usize> {
     /// Deployed length ℓ [m].
     l: f64,
     /// Modal coordinates q_i [m].
-    q: [f64; N],
+    q: &'a [f64; N],
     /// In-plane and out-of-plane angles α, β [rad].
     alpha: f64,
     beta: f64,
     /// Reel rate u₁ [m/s] (0 with the drum locked or braked).
     u1: f64,
     /// Modal rates q̇_i [m/s].
-    uq: [f64; N],
+    uq: &'a [f64; N],
     /// Angle rates α̇, β̇ [rad/s].
     ad: f64,
     bd: f64,
 }
 
-impl<const N: usize> Coords<N> {
+impl<'a, const N: usize> Coords<'a, N> {
     /// Reads the coordinates from `y` (laid out by [`StateLayout`] for ν = N); u₁ is 0 when
     /// `locked`.
     #[inline(always)]
-    fn read(y: &[f64], locked: bool) -> Self {
+    fn read(y: &'a [f64], locked: bool) -> Self {
         let sl = StateLayout::new(N);
         Coords {
             l: y[sl.length()],
@@ -592,7 +592,7 @@ impl Model {
         let locked = self.params.drum.locked || latches.brake;
         let c = Coords::<N>::read(y, locked);
         let ints =
-            self.modal_integrals::<N>(self.params.tether.length_m - c.l, c.l, c.u1, &c.q, &c.uq);
+            self.modal_integrals::<N>(self.params.tether.length_m - c.l, c.l, c.u1, c.q, c.uq);
         let att = self.attitude(c.alpha, c.beta);
         let w = c.ad - self.omega;
         let (f1, f2, tau) = self.thrust_laws(latches, &ints, att.cb, c.l, c.u1, c.ad, c.bd);
@@ -601,8 +601,8 @@ impl Model {
         let loads = Loads {
             ints: &ints,
             kin: c.bd * c.bd + w * w * att.cb * att.cb,
-            grav: self.gravity::<N>(&ints, &att, c.l, &c.q),
-            aero: self.aerodynamics::<N>(t, &ints, &att, c.l, &c.q),
+            grav: self.gravity::<N>(&ints, &att, c.l, c.q),
+            aero: self.aerodynamics::<N>(t, &ints, &att, c.l, c.q),
             drum_force,
             tau,
         };
@@ -643,7 +643,7 @@ impl Model {
     /// The right-hand side of the mass-matrix system for (u̇₁, q̈) (docs/model.md §3):
     /// K·I₁ + G₁ + Q₁ᵃ + T_c/r + τ and K·I_{3+i} + G_i + Q_iᵃ + τ φ_i(1) − Σ_j (K_ij q_j + C_ij q̇_j).
     #[inline(always)]
-    fn mass_matrix_rhs<const N: usize>(&self, c: &Coords<N>, f: &Loads<'_, N>) -> [f64; MAXN] {
+    fn mass_matrix_rhs<const N: usize>(&self, c: &Coords<'_, N>, f: &Loads<'_, N>) -> [f64; MAXN] {
         let ints = f.ints;
         let mut rhs = [0.0; MAXN];
         rhs[0] = f.kin * ints.i1 + f.grav.axial + f.aero.axial + f.drum_force + f.tau;
@@ -666,7 +666,7 @@ impl Model {
     #[inline(always)]
     fn tensions<const N: usize>(
         &self,
-        c: &Coords<N>,
+        c: &Coords<'_, N>,
         f: &Loads<'_, N>,
         acc: &[f64; MAXN],
         out: &mut Outputs,
@@ -1220,7 +1220,7 @@ fn attitude_accels<const N: usize>(
 #[inline(always)]
 fn write_derivatives<const N: usize>(
     dy: &mut [f64],
-    c: &Coords<N>,
+    c: &Coords<'_, N>,
     acc: &[f64; MAXN],
     angle_acc: [f64; 2],
     thrust: [f64; 3],
