@@ -601,8 +601,8 @@ impl Model {
         let loads = Loads {
             ints: &ints,
             kin: c.bd * c.bd + w * w * att.cb * att.cb,
-            grav: self.gravity::<N>(&ints, &att, c.l, c.q),
-            aero: self.aerodynamics::<N>(t, &ints, &att, c.l, c.q),
+            grav: self.gravity::<N>(&ints, &att, &c),
+            aero: self.aerodynamics::<N>(t, &ints, &att, &c),
             drum_force,
             tau,
         };
@@ -823,11 +823,9 @@ impl Model {
         &self,
         ints: &MassIntegrals<N>,
         att: &Attitude,
-        l: f64,
-        q: &[f64; N],
+        c: &Coords<'_, N>,
     ) -> GenForces<N> {
-        let p = &self.params;
-        let nu = N;
+        let (p, nu, l, q) = (&self.params, N, c.l, c.q);
         let m = p.satellite.mass_kg;
         let rho = p.tether.linear_density_kg_per_m;
         let om2 = self.omega * self.omega;
@@ -912,11 +910,9 @@ impl Model {
         t: f64,
         ints: &MassIntegrals<N>,
         att: &Attitude,
-        l: f64,
-        q: &[f64; N],
+        c: &Coords<'_, N>,
     ) -> GenForces<N> {
-        let p = &self.params;
-        let nu = N;
+        let (p, nu, l, q) = (&self.params, N, c.l, c.q);
         let om = self.omega;
         let Attitude { sa, ca, sb, cb, cc } = *att;
         let (xe, y_l) = (ints.xe, ints.y_l);
