@@ -2,7 +2,7 @@
 //! [`SplitSystem`]s y' = A y + N(t, y) with constant A: the ESDIRK tableau (L-stable, stiffly
 //! accurate, gamma = 1/4) integrates `A y`, the explicit tableau integrates `N`. Because A is
 //! constant every implicit stage is one LINEAR solve with `I - h*gamma*A`, LU-factorised
-//! (partial pivoting, preallocated) once per new step size. Embedded 3rd-order error estimate,
+//! (nalgebra's partial-pivoting Gauss steps on a preallocated matrix) once per new step size. Embedded 3rd-order error estimate,
 //! and Kennedy & Carpenter's 3rd-order dense output; the step-size control is the shared
 //! [`Adaptive`] driver.
 //!
@@ -16,8 +16,13 @@
 // Index loops mirror the published formulas in these numeric kernels.
 #![allow(clippy::needless_range_loop)]
 
-use super::adaptive::{all_finite, error_norm, Adaptive, ControlParams, RkScheme, SchemeInfo};
-use super::{SplitSystem, Stats, Tolerances};
+use super::adaptive::{
+    add_matvec, all_finite, checked_error_norm, constant_dense, matvec, Adaptive, ControlParams,
+    RkScheme, SchemeInfo, Step,
+};
+use super::{SplitSystem, Stats};
+use nalgebra::linalg::{gauss_step, gauss_step_swap};
+use nalgebra::{DMatrix, DVectorViewMut};
 
 const S: usize = 6;
 /// Diagonal of the ESDIRK tableau.
@@ -101,8 +106,10 @@ pub struct Ark436Scheme {
     n: usize,
     /// A, row-major n*n.
     a: Vec<f64>,
-    /// LU factors of I - h*GAMMA*A (row-major, unit lower L below the diagonal).
-    lu: Vec<f64>,
+    /// LU factors of I - h*GAMMA*A (unit lower L below the diagonal), by nalgebra's Gauss
+    /// steps in place (no allocation per factorisation).
+    lu: DMatrix<f64>,
+    /// Row swapped with row k at step k of the factorisation.
     piv: Vec<usize>,
     /// Step size of the current factorisation (NaN = none).
     h_lu: f64,
@@ -115,16 +122,6 @@ pub struct Ark436Scheme {
     kl: Vec<f64>,
     /// Dense output: y_prev then 3 coefficient vectors.
     cont: Vec<f64>,
-    /// Scratch of `eval_full`.
-    tmp: Vec<f64>,
-}
-
-fn matvec(a: &[f64], x: &[f64], out: &mut [f64]) {
-    let n = x.len();
-    for (i, o) in out.iter_mut().enumerate() {
-        let row = &a[i * n..(i + 1) * n];
-        *o = row.iter().zip(x).map(|(r, v)| r * v).sum();
-    }
 }
 
 impl SchemeInfo for Ark436Scheme {
@@ -133,7 +130,7 @@ impl SchemeInfo for Ark436Scheme {
         Ark436Scheme {
             n: dim,
             a: vec![0.0; dim * dim],
-            lu: vec![0.0; dim * dim],
+            lu: DMatrix::zeros(dim, dim),
             piv: vec![0; dim],
             h_lu: f64::NAN,
             lu_ok: false,
@@ -142,25 +139,19 @@ impl SchemeInfo for Ark436Scheme {
             kn: vec![0.0; S * dim],
             kl: vec![0.0; S * dim],
             cont: vec![0.0; 4 * dim],
-            tmp: vec![0.0; dim],
         }
     }
     fn control() -> ControlParams {
         ControlParams {
-            expo: 0.25,
-            beta: 0.0,
-            fac_min: 0.2,
-            fac_max: 5.0,
             hold_below: 1.2,
-            step_grid: 0,
-            init_order: 4,
+            ..ControlParams::SPLIT_ORDER4
         }
     }
 }
 
 impl Ark436Scheme {
-    /// Factorises M = I - h*GAMMA*A in place with partial pivoting. Returns false if M is
-    /// singular or non-finite.
+    /// Factorises M = I - h*GAMMA*A in place with partial pivoting (nalgebra's `LU::new`
+    /// algorithm on a preallocated matrix). Returns false if M is singular or non-finite.
     fn factor(&mut self, h: f64, stats: &mut Stats) -> bool {
         let n = self.n;
         stats.lu_decomps += 1;
@@ -169,64 +160,62 @@ impl Ark436Scheme {
         for i in 0..n {
             for j in 0..n {
                 let d = if i == j { 1.0 } else { 0.0 };
-                m[i * n + j] = d - h * GAMMA * self.a[i * n + j];
+                m[(i, j)] = d - h * GAMMA * self.a[i * n + j];
             }
         }
+        self.lu_ok = false;
         for k in 0..n {
-            let mut p = k;
-            let mut best = m[k * n + k].abs();
-            for i in k + 1..n {
-                let v = m[i * n + k].abs();
-                if v > best {
-                    best = v;
-                    p = i;
-                }
-            }
-            if best == 0.0 || !best.is_finite() {
-                self.lu_ok = false;
+            let p = m.view_range(k.., k).icamax() + k;
+            let diag = m[(p, k)];
+            if diag == 0.0 || !diag.is_finite() {
                 return false;
             }
             self.piv[k] = p;
-            if p != k {
-                for j in 0..n {
-                    m.swap(k * n + j, p * n + j);
-                }
-            }
-            let inv = 1.0 / m[k * n + k];
-            for i in k + 1..n {
-                let l = m[i * n + k] * inv;
-                m[i * n + k] = l;
-                if l != 0.0 {
-                    for j in k + 1..n {
-                        m[i * n + j] -= l * m[k * n + j];
-                    }
-                }
+            if p == k {
+                gauss_step(m, diag, k);
+            } else {
+                m.columns_range_mut(..k).swap_rows(k, p);
+                gauss_step_swap(m, diag, k, p);
             }
         }
         self.lu_ok = true;
         true
     }
 
+    /// Stage `s` ≥ 1 of the step from (t, y) with size h: solves (I − hγA) z = y +
+    /// h Σ_{j<s} (AE[s][j] N_j + AI[s][j] A z_j), then A z and N(t + c_s h, z) into block `s`.
+    fn implicit_stage<Sy: SplitSystem + ?Sized>(
+        &mut self,
+        sys: &mut Sy,
+        s: usize,
+        t: f64,
+        h: f64,
+        y: &[f64],
+    ) {
+        let n = self.n;
+        self.z.copy_from_slice(y);
+        for j in 0..s {
+            let (ce, ci) = (h * AE[s][j], h * AI[s][j]);
+            let knj = &self.kn[j * n..(j + 1) * n];
+            let klj = &self.kl[j * n..(j + 1) * n];
+            for i in 0..n {
+                self.z[i] += ce * knj[i] + ci * klj[i];
+            }
+        }
+        Self::solve(&self.lu, &self.piv, &mut self.z);
+        matvec(&self.a, &self.z, &mut self.kl[s * n..(s + 1) * n]);
+        sys.nonlinear(t + C[s] * h, &self.z, &mut self.kn[s * n..(s + 1) * n]);
+    }
+
     /// Solves M x = b in place (b in `x`) with the stored factors.
-    fn solve(lu: &[f64], piv: &[usize], x: &mut [f64]) {
+    fn solve(lu: &DMatrix<f64>, piv: &[usize], x: &mut [f64]) {
+        for (k, &p) in piv.iter().enumerate() {
+            x.swap(k, p);
+        }
         let n = x.len();
-        for k in 0..n {
-            x.swap(k, piv[k]);
-        }
-        for i in 0..n {
-            let mut s = x[i];
-            for j in 0..i {
-                s -= lu[i * n + j] * x[j];
-            }
-            x[i] = s;
-        }
-        for i in (0..n).rev() {
-            let mut s = x[i];
-            for j in i + 1..n {
-                s -= lu[i * n + j] * x[j];
-            }
-            x[i] = s / lu[i * n + i];
-        }
+        let mut v = DVectorViewMut::from_slice(x, n);
+        lu.solve_lower_triangular_with_diag_mut(&mut v, 1.0);
+        lu.solve_upper_triangular_mut(&mut v);
     }
 }
 
@@ -240,8 +229,7 @@ impl<Sy: SplitSystem + ?Sized> RkScheme<Sy> for Ark436Scheme {
         sys.nonlinear(t, y, &mut self.kn[..n]);
         matvec(&self.a, y, &mut self.kl[..n]);
         stats.rhs_evals += 1;
-        self.cont[..n].copy_from_slice(y);
-        self.cont[n..].fill(0.0);
+        constant_dense(&mut self.cont, y);
         all_finite(&self.kn[..n]) && all_finite(&self.a)
     }
 
@@ -253,47 +241,24 @@ impl<Sy: SplitSystem + ?Sized> RkScheme<Sy> for Ark436Scheme {
 
     fn eval_full(&mut self, sys: &mut Sy, t: f64, y: &[f64], f: &mut [f64]) {
         sys.nonlinear(t, y, f);
-        matvec(&self.a, y, &mut self.tmp);
-        for (fi, ti) in f.iter_mut().zip(self.tmp.iter()) {
-            *fi += ti;
-        }
+        add_matvec(&self.a, y, f);
     }
 
     /// Stages 2..6, y_new and the error norm (NaN on non-finite values or a singular
     /// iteration matrix).
-    fn attempt(
-        &mut self,
-        sys: &mut Sy,
-        t: f64,
-        h: f64,
-        y: &[f64],
-        y_new: &mut [f64],
-        tol: &Tolerances,
-        stats: &mut Stats,
-    ) -> f64 {
-        let n = self.n;
-        if self.h_lu != h && !self.factor(h, stats) {
+    fn attempt(&mut self, sys: &mut Sy, at: &Step<'_>, yn: &mut [f64], st: &mut Stats) -> f64 {
+        let (t, h, y) = (at.t, at.h, at.y);
+        if self.h_lu != h && !self.factor(h, st) {
             return f64::NAN;
         }
         if !self.lu_ok {
             return f64::NAN;
         }
         for s in 1..S {
-            // z = y + h sum_{j<s} (AE[s][j] N_j + AI[s][j] L_j)
-            self.z.copy_from_slice(y);
-            for j in 0..s {
-                let (ce, ci) = (h * AE[s][j], h * AI[s][j]);
-                let knj = &self.kn[j * n..(j + 1) * n];
-                let klj = &self.kl[j * n..(j + 1) * n];
-                for i in 0..n {
-                    self.z[i] += ce * knj[i] + ci * klj[i];
-                }
-            }
-            Self::solve(&self.lu, &self.piv, &mut self.z);
-            matvec(&self.a, &self.z, &mut self.kl[s * n..(s + 1) * n]);
-            sys.nonlinear(t + C[s] * h, &self.z, &mut self.kn[s * n..(s + 1) * n]);
+            self.implicit_stage(sys, s, t, h, y);
         }
-        stats.rhs_evals += (S - 1) as u64;
+        st.rhs_evals += (S - 1) as u64;
+        let n = self.n;
         for i in 0..n {
             let (mut sb, mut se) = (0.0, 0.0);
             for j in 0..S {
@@ -301,36 +266,24 @@ impl<Sy: SplitSystem + ?Sized> RkScheme<Sy> for Ark436Scheme {
                 sb += B[j] * kj;
                 se += (B[j] - BHAT[j]) * kj;
             }
-            y_new[i] = y[i] + h * sb;
+            yn[i] = y[i] + h * sb;
             self.err[i] = h * se;
         }
-        if !all_finite(y_new) || !all_finite(&self.err) {
-            return f64::NAN;
-        }
-        error_norm(&self.err, y, y_new, tol)
+        checked_error_norm(&self.err, y, yn, &at.tol)
     }
 
     /// Builds the dense output and evaluates the next step's first stage at the new point.
     /// Returns false if N there is non-finite.
-    fn accept(
-        &mut self,
-        sys: &mut Sy,
-        _t: f64,
-        h: f64,
-        t_new: f64,
-        y: &[f64],
-        y_new: &[f64],
-        stats: &mut Stats,
-    ) -> bool {
-        let n = self.n;
+    fn accept(&mut self, sys: &mut Sy, at: &Step<'_>, y_new: &[f64], st: &mut Stats) -> bool {
+        let (n, h) = (self.n, at.h);
         // First stage of the next step, computed into z (scratch) before committing.
-        sys.nonlinear(t_new, y_new, &mut self.z);
-        stats.rhs_evals += 1;
+        sys.nonlinear(at.t_new, y_new, &mut self.z);
+        st.rhs_evals += 1;
         if !all_finite(&self.z) {
             return false;
         }
         let (yp, cont) = self.cont.split_at_mut(n);
-        yp.copy_from_slice(y);
+        yp.copy_from_slice(at.y);
         for i in 0..n {
             for (r, bs) in BSTAR.iter().enumerate() {
                 let mut s = 0.0;
@@ -390,23 +343,13 @@ mod tests {
     fn fixed_step_order_four_with_coupling() {
         // The split oscillator puts half the stiffness in A and half in N, so the IMEX
         // coupling conditions matter; halving h must cut the error by ~2^4 = 16.
-        let errs: Vec<f64> = [0.2, 0.1]
-            .iter()
-            .map(|&h| fixed_step_error(&mut Ark436::new(2, fixed_opts(h)), 10.0))
-            .collect();
-        let ratio = errs[0] / errs[1];
+        let (ratio, errs) = halving_ratio(|o| Ark436::new(2, o), 0.2, 10.0);
         assert!(ratio > 13.0 && ratio < 20.0, "ratio {ratio}, errs {errs:?}");
     }
 
     #[test]
     fn tolerance_proportionality() {
-        let e = |tol| {
-            adaptive_error(
-                &mut Ark436::new(2, StepperOptions::with_tol(tol, tol)),
-                20.0,
-            )
-        };
-        let (e1, e2) = (e(1e-5), e(1e-8));
+        let [e1, e2] = errors_at_tolerances(|o| Ark436::new(2, o), [1e-5, 1e-8], 20.0);
         assert!(e1 / e2 > 100.0, "{e1} {e2}");
         assert!(e2 < 1e-5, "{e2}");
     }
@@ -446,11 +389,7 @@ mod tests {
         let mut sys = SplitOscillator::new(1.0, 0.5);
         let mut st = Ark436::new(2, StepperOptions::with_tol(1e-8, 1e-8));
         let init = sys.y0();
-        st.reset(&mut sys, 0.0, &init);
-        while Stepper::<SplitOscillator>::t(&st) < 10.0 {
-            st.step(&mut sys, 10.0).unwrap();
-        }
-        let s = Stepper::<SplitOscillator>::stats(&st);
+        let (_, s) = run_to(&mut st, &mut sys, &init, 10.0);
         // 2 in reset + 5 per attempt + 1 per accepted step (first stage of the next step).
         assert_eq!(s.rhs_evals, 2 + 5 * (s.steps + s.rejected) + s.steps);
         assert_eq!(s.rhs_evals, sys.evals);
