@@ -17,6 +17,7 @@ pub mod planning;
 pub mod proportions;
 pub mod quantiles;
 pub mod rng;
+pub mod rqmc;
 pub mod running;
 pub mod sensitivity;
 pub mod special;
