@@ -13,7 +13,7 @@ use anyhow::{Context, Result};
 use arrow_array::builder::{BooleanBuilder, Float64Builder, StringBuilder, UInt64Builder};
 use arrow_array::{
     new_null_array, Array, ArrayRef, BooleanArray, Float64Array, Int64Array, RecordBatch,
-    StringArray, UInt64Array,
+    StringArray, UInt32Array, UInt64Array,
 };
 use arrow_schema::{DataType, Field, Schema};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
@@ -170,6 +170,10 @@ fn input_type(k: ValueKind) -> DataType {
     }
 }
 
+/// Column of a Sobol' study with `scramblings` = K > 1, after `replicate`: which of the K
+/// independent scramblings (0 … K−1) the row's point belongs to (absent for every other study).
+pub const SCRAMBLING: &str = "scrambling";
+
 /// Arrow schema of the case rows of a study.
 pub fn cases_schema(study: &Study) -> Arc<Schema> {
     let mut f = vec![
@@ -177,6 +181,9 @@ pub fn cases_schema(study: &Study) -> Arc<Schema> {
         Field::new("cell_id", DataType::UInt64, false),
         Field::new("replicate", DataType::UInt64, false),
     ];
+    if study.scramblings() > 1 {
+        f.push(Field::new(SCRAMBLING, DataType::UInt32, false));
+    }
     for c in study.inputs() {
         f.push(Field::new(&c.column, input_type(c.kind), false));
     }
@@ -201,6 +208,11 @@ pub fn cases_batch(study: &Study, rows: &[CaseRow]) -> Result<RecordBatch> {
             rows.iter().map(|r| r.replicate),
         )),
     ];
+    if study.scramblings() > 1 {
+        cols.push(Arc::new(UInt32Array::from_iter_values(
+            rows.iter().map(|r| study.scrambling_of(r.replicate)),
+        )));
+    }
     for (i, c) in study.inputs().iter().enumerate() {
         let vals = rows.iter().map(|r| &r.values[i]);
         let a: ArrayRef = match c.kind {

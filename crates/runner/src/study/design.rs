@@ -40,6 +40,9 @@ pub enum Design {
     /// Saltelli design for Sobol' indices: N·(k+2) replicates from a scrambled 2k-dimensional
     /// Sobol' base (see `saltelli.rs`).
     Saltelli,
+    /// One case per row of a user's table of input values (`[table]`, see `spec/table_file.rs`);
+    /// nothing is sampled.
+    Table,
 }
 
 impl Design {
@@ -50,6 +53,7 @@ impl Design {
             Design::LatinHypercube => "latin_hypercube",
             Design::Sobol => "sobol",
             Design::Saltelli => "saltelli",
+            Design::Table => "table",
         }
     }
 }
@@ -198,6 +202,17 @@ pub fn stream(seed: u64, replicate: u64, key: &str) -> ChaCha20Rng {
 pub fn key_seed(tag: &str, seed: u64, key: &str) -> u32 {
     let h = hash(tag, seed, None, key);
     u32::from_le_bytes([h[0], h[1], h[2], h[3]])
+}
+
+/// The Owen-scramble seeds of a Sobol' key, one per scrambling: scrambling 0 uses tag `sobol`
+/// (so a study with one scrambling keeps its points), scrambling s > 0 tag `sobol/s`.
+pub fn scramble_seeds(seed: u64, key: &str, scramblings: u32) -> Vec<u32> {
+    (0..scramblings.max(1))
+        .map(|s| match s {
+            0 => key_seed("sobol", seed, key),
+            s => key_seed(&format!("sobol/{s}"), seed, key),
+        })
+        .collect()
 }
 
 /// A uniform number in the open interval (0, 1) with 53 random bits.
@@ -462,8 +477,9 @@ impl Dist {
     }
 }
 
-/// One sampled key: key, distribution, design seed, Sobol' directions.
-type SampledKey = (String, Dist, u32, Option<Box<[u32; 32]>>);
+/// One sampled key: key, distribution, design seeds (LHS: one; Sobol': one per scrambling),
+/// Sobol' directions.
+type SampledKey = (String, Dist, Vec<u32>, Option<Box<[u32; 32]>>);
 
 /// How the sampled keys of a study are drawn: the design plus its per-key precomputation.
 #[derive(Debug, Clone)]
@@ -471,7 +487,9 @@ pub struct Sampler {
     design: Design,
     seed: u64,
     replicates: u64,
-    /// Per sampled key (sorted): key, distribution, design seed, Sobol' directions.
+    /// Independent scramblings of a Sobol' design (1 otherwise).
+    scramblings: u32,
+    /// Per sampled key (sorted): key, distribution, design seeds, Sobol' directions.
     keys: Vec<SampledKey>,
     /// The Saltelli design over the random keys (design `saltelli` only).
     saltelli: Option<super::saltelli::Saltelli>,
@@ -479,14 +497,21 @@ pub struct Sampler {
 
 impl Sampler {
     /// Builds the sampler; `keys` sorted by key. The caller has checked the Sobol' dimension
-    /// count and that `replicates` ≤ 2³² for LHS and Sobol'.
-    pub fn new(design: Design, seed: u64, replicates: u64, keys: &[(String, Dist)]) -> Self {
+    /// count, that `replicates` ≤ 2³² for LHS and Sobol', and that `scramblings` (≥ 1, Sobol'
+    /// only) divides the replicates.
+    pub fn new(
+        design: Design,
+        seed: u64,
+        replicates: u64,
+        scramblings: u32,
+        keys: &[(String, Dist)],
+    ) -> Self {
         let mut out = Vec::new();
         let mut dim = 0;
         for (k, d) in keys {
             let (s, dirs) = match design {
-                Design::MonteCarlo | Design::Saltelli => (0, None),
-                Design::LatinHypercube => (key_seed("lhs", seed, k), None),
+                Design::MonteCarlo | Design::Saltelli | Design::Table => (Vec::new(), None),
+                Design::LatinHypercube => (vec![key_seed("lhs", seed, k)], None),
                 Design::Sobol => {
                     let dirs = if d.is_random() {
                         dim += 1;
@@ -494,7 +519,7 @@ impl Sampler {
                     } else {
                         None
                     };
-                    (key_seed("sobol", seed, k), dirs)
+                    (scramble_seeds(seed, k, scramblings), dirs)
                 }
             };
             out.push((k.clone(), d.clone(), s, dirs));
@@ -508,6 +533,7 @@ impl Sampler {
             design,
             seed,
             replicates,
+            scramblings: scramblings.max(1),
             keys: out,
             saltelli: (design == Design::Saltelli)
                 .then(|| super::saltelli::Saltelli::new(seed, &random))
@@ -537,20 +563,23 @@ impl Sampler {
                 match self.design {
                     Design::MonteCarlo => d.draw(&mut stream(self.seed, r, k)),
                     Design::LatinHypercube => {
-                        let stratum = permute(r as u32, self.replicates, *s);
+                        let stratum = permute(r as u32, self.replicates, s[0]);
                         let jitter = open01(&mut stream(self.seed, r, k));
                         let u = ((f64::from(stratum) + jitter) / self.replicates as f64)
                             .clamp(f64::MIN_POSITIVE, 1.0 - f64::EPSILON / 2.0);
                         d.quantile(u)
                     }
-                    // Handled above (a Saltelli sampler always has its design).
-                    Design::Saltelli => d.quantile(0.5),
+                    // Handled above (a Saltelli sampler always has its design); a table
+                    // samples nothing.
+                    Design::Saltelli | Design::Table => d.quantile(0.5),
                     Design::Sobol => {
                         let dirs = dirs
                             .as_deref()
                             .copied()
                             .unwrap_or_else(|| sobol_directions(0));
-                        let x = owen_scramble(sobol_bits(r as u32, &dirs), *s);
+                        let k = u64::from(self.scramblings);
+                        let (block, point) = ((r % k) as usize, (r / k) as u32);
+                        let x = owen_scramble(sobol_bits(point, &dirs), s[block]);
                         d.quantile((f64::from(x) + 0.5) / 4_294_967_296.0)
                     }
                 }
@@ -640,6 +669,7 @@ mod tests {
             Design::LatinHypercube,
             7,
             50,
+            1,
             &[("a".into(), d.clone()), ("b".into(), d)],
         );
         for col in 0..2 {
@@ -668,8 +698,8 @@ mod tests {
                 "initial.beta_rad".to_string(),
                 Dist::Uniform { lo: 0.0, hi: 1.0 },
             );
-            let one = Sampler::new(design, 3, 20, std::slice::from_ref(&b));
-            let two = Sampler::new(design, 3, 20, &[a, b]);
+            let one = Sampler::new(design, 3, 20, 1, std::slice::from_ref(&b));
+            let two = Sampler::new(design, 3, 20, 1, &[a, b]);
             for r in 0..20 {
                 assert_eq!(one.values(r)[0], two.values(r)[1]);
             }

@@ -83,6 +83,7 @@ fn design_words(d: Design) -> &'static str {
         Design::MonteCarlo => "independent draws; extendable: more replicates keep rows 0..R unchanged",
         Design::LatinHypercube => "one draw per equal-probability stratum; not extendable: changing the replicate count moves every stratum, so a resized LHS is a new study; intervals that treat rows as independent are conservative",
         Design::Sobol => "Owen-scrambled Sobol' points; extendable by prefixes: balance holds at powers of two",
+        Design::Table => "one case per row of the user's table of input values (copied into study.toml with the file's SHA-256); not extendable: the rows are the design, and intervals treat them as independent draws only if the table was drawn that way",
         Design::Saltelli => "Saltelli rows for Sobol' indices: N base points of a scrambled 2k-dimensional Sobol' sequence, k + 2 rows each (tether study sensitivity); not a probability sample of the inputs for P(...)",
     }
 }

@@ -19,6 +19,9 @@ use std::collections::BTreeSet;
 use std::path::Path;
 use tether_core::Params;
 
+mod table_file;
+pub use table_file::{RawTable, TableInput, MAX_TABLE_ROWS};
+
 /// Stage 1: the whole spec file.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -34,6 +37,9 @@ pub struct RawSpec {
     /// `[sweep]`: key → axis values.
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
     pub sweep: toml::Table,
+    /// `[table]`: the input values of `design = "table"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub table: Option<RawTable>,
     /// `[trajectories]`: retention policy.
     #[serde(default)]
     pub trajectories: RawTrajectories,
@@ -54,6 +60,9 @@ pub struct RawStudy {
     /// Design of the sampled keys (default monte_carlo).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub design: Option<Design>,
+    /// Independent Owen scramblings of a Sobol' design (default 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scramblings: Option<u32>,
     /// Number of cases (studies without `[sweep]`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cases: Option<u64>,
@@ -273,11 +282,13 @@ pub struct Study {
     description: String,
     seed: u64,
     design: Design,
+    scramblings: u32,
     replicates: u64,
     cells: u64,
     base: toml::Table,
     samples: Vec<(String, Dist)>,
     axes: Vec<(String, Vec<toml::Value>)>,
+    table: Option<TableInput>,
     sampler: Sampler,
     retention: Retention,
     sample_interval_s: f64,
@@ -296,6 +307,9 @@ pub const MAX_CASES: u64 = 1 << 40;
 /// Most values of one sweep axis (each is validated as a parameter value; more than this is a
 /// job for `[sample]`).
 pub const MAX_AXIS_VALUES: u64 = 10_000;
+
+/// Most independent scramblings of one Sobol' study.
+pub const MAX_SCRAMBLINGS: u32 = 1024;
 
 /// Longest study name (a directory name; file systems allow 255 bytes).
 pub const MAX_NAME_LEN: usize = 100;
@@ -487,6 +501,549 @@ pub fn default_cases_per_part(total: u64) -> u64 {
     total.div_ceil(16).clamp(16, 1024)
 }
 
+/// The case counts of a study.
+struct Counts {
+    /// Replicates per cell (the case count without a sweep; the row count of a table).
+    replicates: u64,
+    /// Sweep cells.
+    cells: u64,
+    /// All cases.
+    total: u64,
+    /// The spec key that sets the count, for messages.
+    count_key: &'static str,
+}
+
+/// `[base]`: the preset or parameter file with `[base.set]` applied, checked as a whole.
+fn base_table(b: &RawBase, origin: &str, dir: Option<&Path>) -> anyhow::Result<toml::Table> {
+    let set_origin = format!("{origin} [base.set]");
+    let mut base = match (&b.preset, &b.config) {
+        (Some(_), Some(_)) => {
+            return Err(bad(origin, "base", "give `preset` or `config`, not both"))
+        }
+        (Some(p), None) => config::preset_table(p, &format!("{origin} [base.preset]"))?,
+        (None, Some(c)) => {
+            let p = dir.map(|d| d.join(c)).unwrap_or_else(|| c.into());
+            config::read_param_file(&p)?
+        }
+        (None, None) => config::preset_table("paper-thrust", origin)?,
+    };
+    config::apply_table(&mut base, &b.set, &set_origin)?;
+    config::finish(base.clone(), &set_origin)?;
+    Ok(base)
+}
+
+/// `[sweep]`: the axes, sorted by key, every value checked against the base.
+fn sweep_axes(
+    sweep: &toml::Table,
+    base: &toml::Table,
+    origin: &str,
+) -> anyhow::Result<Vec<(String, Vec<toml::Value>)>> {
+    let mut leaves = Vec::new();
+    let is_axis = |t: &toml::Table| {
+        ["values", "from", "to", "steps"]
+            .iter()
+            .any(|k| t.contains_key(*k))
+    };
+    flatten("", sweep, &is_axis, &mut leaves).map_err(|k| duplicate(origin, "sweep", &k))?;
+    let written_cells = leaves
+        .iter()
+        .try_fold(1u64, |n, (_, v)| n.checked_mul(axis_len(v)));
+    if written_cells.is_none_or(|c| c > MAX_CASES) {
+        return Err(bad(
+            origin,
+            "sweep",
+            format!("too many cells (more than {MAX_CASES})"),
+        ));
+    }
+    let mut axes = Vec::new();
+    for (key, v) in leaves {
+        let k = format!("sweep.{key}");
+        let values = axis_of(v, origin, &k)?;
+        if values.is_empty() {
+            return Err(bad(origin, &k, "expected at least one value"));
+        }
+        if values.len() as u64 > MAX_AXIS_VALUES {
+            return Err(bad(origin, &k, format!("{} values: expected at most {MAX_AXIS_VALUES} per axis (sample the key instead)", values.len())));
+        }
+        for v in &values {
+            check_value(base, &key, v, origin, &k)?;
+        }
+        axes.push((key, values));
+    }
+    axes.sort_by(|a, b| a.0.cmp(&b.0));
+    Ok(axes)
+}
+
+/// The values of one sweep axis: an array, `{ values = [...] }` or `{ from, to, steps }`.
+fn axis_of(v: toml::Value, origin: &str, k: &str) -> anyhow::Result<Vec<toml::Value>> {
+    let t = match v {
+        toml::Value::Array(a) => return Ok(a),
+        toml::Value::Table(t) => t,
+        other => return Err(bad(origin, k, format!("{other}: expected an array of values, `{{ values = [...] }}` or `{{ from, to, steps }}`"))),
+    };
+    let ax: RawAxis = toml::Value::Table(t)
+        .try_into()
+        .map_err(|e: toml::de::Error| bad(origin, k, e.message()))?;
+    match ax {
+        RawAxis {
+            values: Some(v),
+            from: None,
+            to: None,
+            steps: None,
+        } => Ok(v),
+        RawAxis {
+            values: None,
+            from: Some(a),
+            to: Some(b),
+            steps: Some(n),
+        } => {
+            finite(origin, &format!("{k}.from"), a)?;
+            finite(origin, &format!("{k}.to"), b)?;
+            if n == 0 || (n == 1 && a != b) {
+                return Err(bad(
+                    origin,
+                    &format!("{k}.steps"),
+                    format!("{n}: expected at least 2 steps (1 only when from = to)"),
+                ));
+            }
+            if n > MAX_AXIS_VALUES {
+                return Err(bad(
+                    origin,
+                    &format!("{k}.steps"),
+                    format!("{n}: expected at most {MAX_AXIS_VALUES}"),
+                ));
+            }
+            Ok(axis_values(a, b, n)
+                .into_iter()
+                .map(toml::Value::Float)
+                .collect())
+        }
+        _ => Err(bad(
+            origin,
+            k,
+            "expected `values = [...]` or all of `from`, `to`, `steps`",
+        )),
+    }
+}
+
+/// `[sample]`: the distributions, sorted by key, each checked against its parameter.
+fn sampled_keys(
+    sample: &toml::Table,
+    axes: &[(String, Vec<toml::Value>)],
+    base: &toml::Table,
+    origin: &str,
+) -> anyhow::Result<Vec<(String, Dist)>> {
+    let mut leaves = Vec::new();
+    flatten("", sample, &|t| t.contains_key("dist"), &mut leaves)
+        .map_err(|k| duplicate(origin, "sample", &k))?;
+    let mut samples = Vec::new();
+    for (key, v) in leaves {
+        let k = format!("sample.{key}");
+        if axes.iter().any(|(a, _)| a == &key) {
+            return Err(bad(
+                origin,
+                &k,
+                "is also a [sweep] axis: give each key in one place",
+            ));
+        }
+        let dist = match v {
+            toml::Value::Table(t) => {
+                let rd: RawDist = toml::Value::Table(t)
+                    .try_into()
+                    .map_err(|e: toml::de::Error| bad(origin, &k, e.message()))?;
+                to_dist(rd, origin, &k)?
+            }
+            toml::Value::Array(_) => {
+                return Err(bad(
+                    origin,
+                    &k,
+                    "expected a value or a distribution table `{ dist = \"...\", ... }`",
+                ))
+            }
+            scalar => Dist::Fixed(scalar),
+        };
+        let dist = check_dist(dist, base, &key, origin, &k)?;
+        samples.push((key, dist));
+    }
+    samples.sort_by(|a, b| a.0.cmp(&b.0));
+    Ok(samples)
+}
+
+/// A distribution against its parameter: the key exists, a continuous law is for a real key,
+/// its ends (or values) are valid, and an unbounded law has its tail policy settled.
+fn check_dist(
+    dist: Dist,
+    base: &toml::Table,
+    key: &str,
+    origin: &str,
+    k: &str,
+) -> anyhow::Result<Dist> {
+    let Some(current) = lookup(base, key).filter(|c| !c.is_table()) else {
+        // Let config produce the "unknown key; did you mean" message.
+        let mut t = base.clone();
+        config::set_key(
+            &mut t,
+            key,
+            toml::Value::Float(0.0),
+            &format!("{origin} [sample]"),
+        )?;
+        return Err(bad(origin, k, "unknown parameter key"));
+    };
+    let continuous = matches!(
+        dist,
+        Dist::Uniform { .. }
+            | Dist::Normal { .. }
+            | Dist::TruncatedNormal { .. }
+            | Dist::LogNormal { .. }
+    );
+    if continuous && !current.is_float() {
+        let takes = match kind_of(current) {
+            ValueKind::Int => "integers",
+            ValueKind::Bool => "true or false",
+            _ => "a name",
+        };
+        return Err(bad(
+            origin,
+            k,
+            format!("parameter takes {takes}: expected dist = \"choice\" or \"fixed\""),
+        ));
+    }
+    let probes: Vec<toml::Value> = match &dist {
+        Dist::Fixed(v) => vec![v.clone()],
+        Dist::Choice { values, .. } => values.clone(),
+        Dist::Uniform { lo, hi } | Dist::TruncatedNormal { lo, hi, .. } => {
+            vec![toml::Value::Float(*lo), toml::Value::Float(*hi)]
+        }
+        // Checked against the whole valid range by `settle_tail`.
+        Dist::Normal { .. } | Dist::LogNormal { .. } => vec![],
+    };
+    for v in &probes {
+        check_value(base, key, v, origin, k)?;
+    }
+    settle_tail(dist, base, key, origin, k)
+}
+
+/// `[table]`: required by `design = "table"` and refused with any other design; the table's
+/// keys are given nowhere else in `[sample]`.
+fn table_input(
+    design: Design,
+    raw: &RawSpec,
+    axes: &[(String, Vec<toml::Value>)],
+    base: &toml::Table,
+    origin: &str,
+    dir: Option<&Path>,
+) -> anyhow::Result<Option<TableInput>> {
+    match (design, &raw.table) {
+        (Design::Table, None) => Err(bad(origin, "table", "missing: design = \"table\" reads its cases from `[table] file = \"runs.csv\"` (or .parquet)")),
+        (Design::Table, Some(t)) => {
+            if !raw.sample.is_empty() {
+                return Err(bad(origin, "sample", "design = \"table\" takes its inputs from the table: give fixed values in [base.set] and sampled ones as table columns"));
+            }
+            let swept: Vec<String> = axes.iter().map(|a| a.0.clone()).collect();
+            table_file::load(t, base, &swept, origin, dir).map(Some)
+        }
+        (_, Some(_)) => Err(bad(origin, "table", format!("only with design = \"table\" (this study's design is {})", design.as_str()))),
+        (_, None) => Ok(None),
+    }
+}
+
+/// The case counts from `study.cases` / `study.replicates`, the sweep and the table.
+fn counts(
+    s: &RawStudy,
+    axes: &[(String, Vec<toml::Value>)],
+    table: Option<&TableInput>,
+    origin: &str,
+) -> anyhow::Result<Counts> {
+    let has_sweep = !axes.is_empty();
+    let count_key = if has_sweep {
+        "study.replicates"
+    } else {
+        "study.cases"
+    };
+    let replicates = match table {
+        Some(t) => table_count(s, count_key, t.rows.len() as u64, origin)?,
+        None => written_count(s, has_sweep, origin)?,
+    };
+    if replicates == 0 {
+        return Err(bad(origin, count_key, "0: expected at least 1"));
+    }
+    let too_many = || {
+        bad(
+            origin,
+            "sweep",
+            format!("too many cells (more than {MAX_CASES})"),
+        )
+    };
+    let cells = axes.iter().try_fold(1u64, |c, (_, v)| {
+        c.checked_mul(v.len() as u64)
+            .filter(|c| *c <= MAX_CASES)
+            .ok_or_else(too_many)
+    })?;
+    let total = cells
+        .checked_mul(replicates)
+        .filter(|t| *t <= MAX_CASES)
+        .ok_or_else(|| {
+            bad(
+                origin,
+                count_key,
+                format!("{replicates}: expected at most {MAX_CASES} cases in all"),
+            )
+        })?;
+    Ok(Counts {
+        replicates,
+        cells,
+        total,
+        count_key,
+    })
+}
+
+/// The replicate count a spec writes: `cases` without a sweep, `replicates` with one.
+fn written_count(s: &RawStudy, has_sweep: bool, origin: &str) -> anyhow::Result<u64> {
+    match (has_sweep, s.cases, s.replicates) {
+        (false, Some(n), None) => Ok(n),
+        (true, None, Some(r)) => Ok(r),
+        (false, _, Some(_)) => Err(bad(
+            origin,
+            "study.replicates",
+            "only with a [sweep]; without one give `study.cases`",
+        )),
+        (false, None, None) => Err(bad(
+            origin,
+            "study.cases",
+            "missing: give the number of cases",
+        )),
+        (true, _, None) => Err(bad(
+            origin,
+            "study.replicates",
+            "missing: a study with a [sweep] gives the replicates per cell",
+        )),
+        (true, Some(_), Some(_)) => Err(bad(
+            origin,
+            "study.cases",
+            "with a [sweep] give `study.replicates` (cases = cells x replicates)",
+        )),
+    }
+}
+
+/// A table's replicate count is its row count; a count written beside it must agree.
+fn table_count(s: &RawStudy, count_key: &str, rows: u64, origin: &str) -> anyhow::Result<u64> {
+    for (key, n) in [("study.cases", s.cases), ("study.replicates", s.replicates)] {
+        match n {
+            Some(n) if key != count_key || n != rows => {
+                return Err(bad(origin, key, format!("{n}: a table design has one case per row (per sweep cell): the table has {rows} rows; omit `{key}`")))
+            }
+            _ => {}
+        }
+    }
+    Ok(rows)
+}
+
+/// The design against the counts and keys; returns the number of scramblings (1 unless a
+/// Sobol' study asks for more).
+fn check_design(
+    design: Design,
+    scramblings: Option<u32>,
+    c: &Counts,
+    samples: &[(String, Dist)],
+    origin: &str,
+) -> anyhow::Result<u32> {
+    let (replicates, count_key) = (c.replicates, c.count_key);
+    if matches!(design, Design::LatinHypercube | Design::Sobol) && replicates > 1 << 32 {
+        return Err(bad(
+            origin,
+            count_key,
+            format!(
+                "{replicates}: {} supports at most 2^32 design points",
+                design.as_str()
+            ),
+        ));
+    }
+    let random = samples.iter().filter(|(_, d)| d.is_random()).count();
+    if design == Design::Sobol && random > SOBOL_MAX_DIMS {
+        return Err(bad(
+            origin,
+            "sample",
+            format!("{random} random keys: the Sobol' design supports at most {SOBOL_MAX_DIMS}"),
+        ));
+    }
+    if design == Design::Saltelli {
+        check_saltelli(origin, count_key, random, replicates)?;
+    }
+    let k = scramblings.unwrap_or(1);
+    if scramblings.is_some() && design != Design::Sobol {
+        return Err(bad(
+            origin,
+            "study.scramblings",
+            format!(
+                "only with design = \"sobol\" (this study's design is {})",
+                design.as_str()
+            ),
+        ));
+    }
+    if !(1..=MAX_SCRAMBLINGS).contains(&k) {
+        return Err(bad(
+            origin,
+            "study.scramblings",
+            format!("{k}: expected 1 to {MAX_SCRAMBLINGS}"),
+        ));
+    }
+    if k > 1 && !replicates.is_multiple_of(u64::from(k)) {
+        return Err(bad(
+            origin,
+            count_key,
+            format!(
+                "{replicates}: with {k} scramblings expected a multiple of {k} (K·2^m, e.g. {})",
+                u64::from(k) * (replicates / u64::from(k)).max(1).next_power_of_two()
+            ),
+        ));
+    }
+    Ok(k)
+}
+
+/// Legal design choices that lose accuracy: a Sobol' block that is not a power of two points.
+fn design_warnings(design: Design, scramblings: u32, c: &Counts, origin: &str) -> Vec<String> {
+    let per = c.replicates / u64::from(scramblings);
+    if design != Design::Sobol || per.is_power_of_two() {
+        return Vec::new();
+    }
+    let below = 1u64 << per.ilog2();
+    let (what, unit) = match scramblings {
+        1 => (String::new(), 1),
+        k => (format!(" ({per} per scrambling)"), u64::from(k)),
+    };
+    vec![format!(
+        "{origin}: `{}` = {}{what}: the Sobol' design is balanced only for a power of two points \
+         (e.g. {} or {}); other counts lose part of its accuracy advantage over Monte Carlo",
+        c.count_key,
+        c.replicates,
+        below * unit,
+        below.saturating_mul(2) * unit
+    )]
+}
+
+/// `study.cases_per_part`: at least 1, and at most `MAX_PARTS` part files in all.
+fn parts(given: Option<u64>, total: u64, origin: &str) -> anyhow::Result<u64> {
+    let cases_per_part = given.unwrap_or_else(|| default_cases_per_part(total));
+    if cases_per_part == 0 {
+        return Err(bad(
+            origin,
+            "study.cases_per_part",
+            "0: expected at least 1",
+        ));
+    }
+    let parts = total.div_ceil(cases_per_part);
+    let max = super::exec::MAX_PARTS;
+    if parts > max {
+        return Err(bad(
+            origin,
+            "study.cases_per_part",
+            format!(
+                "{cases_per_part}: {total} cases would need {parts} part files: expected at \
+                 most {max} (raise study.cases_per_part to at least {}, or split the study)",
+                total.div_ceil(max)
+            ),
+        ));
+    }
+    Ok(cases_per_part)
+}
+
+/// `study.wall_limit_s`: a positive number of seconds, if given.
+fn wall_limit(w: Option<f64>, origin: &str) -> anyhow::Result<Option<f64>> {
+    match w {
+        Some(w) if !(w.is_finite() && w > 0.0) => Err(bad(
+            origin,
+            "study.wall_limit_s",
+            format!("{w}: expected a positive number of seconds"),
+        )),
+        w => Ok(w),
+    }
+}
+
+/// `[trajectories]`: the retention policy and the sample interval.
+fn trajectories(
+    tr: &RawTrajectories,
+    base: &toml::Table,
+    total: u64,
+    origin: &str,
+) -> anyhow::Result<(Retention, f64)> {
+    let sample_interval_s = tr.sample_interval_s.unwrap_or(60.0);
+    if !(sample_interval_s.is_finite() && sample_interval_s > 0.0) {
+        return Err(bad(
+            origin,
+            "trajectories.sample_interval_s",
+            format!("{sample_interval_s}: expected a positive number of seconds"),
+        ));
+    }
+    let time_limit_s = lookup(base, "events.time_limit_s")
+        .and_then(|v| v.as_float())
+        .unwrap_or(0.0);
+    tether_core::check_trajectory_size(time_limit_s, sample_interval_s)
+        .map_err(|e| bad(origin, "trajectories.sample_interval_s", e))?;
+    if let Some(id) = tr.ids.iter().find(|id| **id >= total) {
+        return Err(bad(
+            origin,
+            "trajectories.ids",
+            format!("{id}: expected a case id below {total}"),
+        ));
+    }
+    let retention = Retention {
+        first: tr.first,
+        ids: tr.ids.iter().copied().collect(),
+        failed: tr.failed,
+        slack: tr.slack,
+    };
+    Ok((retention, sample_interval_s))
+}
+
+/// The input columns: sweep axes, then sampled keys, then table keys.
+fn input_columns(
+    axes: &[(String, Vec<toml::Value>)],
+    samples: &[(String, Dist)],
+    table: Option<&TableInput>,
+    base: &toml::Table,
+) -> Vec<InputColumn> {
+    let table_keys = table.map_or(&[][..], |t| &t.keys[..]);
+    axes.iter()
+        .map(|a| &a.0)
+        .chain(samples.iter().map(|s| &s.0))
+        .chain(table_keys)
+        .map(|key| InputColumn {
+            key: key.clone(),
+            column: column_name(key),
+            kind: lookup(base, key).map_or(ValueKind::Float, kind_of),
+        })
+        .collect()
+}
+
+/// The largest `tether.modes` any case can have (1 to 64).
+fn max_modes(
+    base: &toml::Table,
+    axes: &[(String, Vec<toml::Value>)],
+    samples: &[(String, Dist)],
+    table: Option<&TableInput>,
+) -> usize {
+    let key = "tether.modes";
+    let ints = |vals: &[toml::Value]| vals.iter().filter_map(toml::Value::as_integer).max();
+    let mut m = lookup(base, key)
+        .and_then(toml::Value::as_integer)
+        .unwrap_or(1);
+    for (_, v) in axes.iter().filter(|a| a.0 == key) {
+        m = m.max(ints(v).unwrap_or(0));
+    }
+    for (_, d) in samples.iter().filter(|s| s.0 == key) {
+        match d {
+            Dist::Fixed(v) => m = v.as_integer().unwrap_or(m),
+            Dist::Choice { values, .. } => m = ints(values).unwrap_or(m),
+            _ => {}
+        }
+    }
+    if let Some((j, t)) = table.and_then(|t| t.keys.iter().position(|k| k == key).map(|j| (j, t))) {
+        let column: Vec<toml::Value> = t.rows.iter().map(|r| r[j].clone()).collect();
+        m = ints(&column).unwrap_or(m);
+    }
+    m.clamp(1, 64) as usize
+}
+
 impl Study {
     /// Reads and validates a spec file (a `base.config` path is relative to it).
     pub fn from_file(path: &Path) -> anyhow::Result<Study> {
@@ -512,7 +1069,7 @@ impl Study {
         Study::validate(raw, origin, dir, default_name)
     }
 
-    /// Stage 2: validation.
+    /// Stage 2: validation, one table of the spec at a time, then the canonical form.
     pub fn validate(
         raw: RawSpec,
         origin: &str,
@@ -523,391 +1080,86 @@ impl Study {
         let name = s.name.clone().unwrap_or_else(|| default_name.to_string());
         check_name(origin, &name)?;
         let design = s.design.unwrap_or(Design::MonteCarlo);
-
-        // Base parameters.
-        let set_origin = format!("{origin} [base.set]");
-        let mut base = match (&raw.base.preset, &raw.base.config) {
-            (Some(_), Some(_)) => {
-                return Err(bad(origin, "base", "give `preset` or `config`, not both"))
-            }
-            (Some(p), None) => config::preset_table(p, &format!("{origin} [base.preset]"))?,
-            (None, Some(c)) => {
-                let p = dir.map(|d| d.join(c)).unwrap_or_else(|| c.into());
-                config::read_param_file(&p)?
-            }
-            (None, None) => config::preset_table("paper-thrust", origin)?,
-        };
-        config::apply_table(&mut base, &raw.base.set, &set_origin)?;
-        config::finish(base.clone(), &set_origin)?;
-
-        // Sweep axes.
-        let mut axes: Vec<(String, Vec<toml::Value>)> = Vec::new();
-        let mut leaves = Vec::new();
-        flatten(
-            "",
-            &raw.sweep,
-            &|t| {
-                t.contains_key("values")
-                    || t.contains_key("from")
-                    || t.contains_key("to")
-                    || t.contains_key("steps")
-            },
-            &mut leaves,
-        )
-        .map_err(|k| duplicate(origin, "sweep", &k))?;
-        let written_cells = leaves
-            .iter()
-            .try_fold(1u64, |n, (_, v)| n.checked_mul(axis_len(v)));
-        if written_cells.is_none_or(|c| c > MAX_CASES) {
-            return Err(bad(
-                origin,
-                "sweep",
-                format!("too many cells (more than {MAX_CASES})"),
-            ));
-        }
-        for (key, v) in leaves {
-            let k = format!("sweep.{key}");
-            let values = match v {
-                toml::Value::Array(a) => a,
-                toml::Value::Table(t) => {
-                    let ax: RawAxis = toml::Value::Table(t).try_into().map_err(|e: toml::de::Error| bad(origin, &k, e.message()))?;
-                    match ax {
-                        RawAxis { values: Some(v), from: None, to: None, steps: None } => v,
-                        RawAxis { values: None, from: Some(a), to: Some(b), steps: Some(n) } => {
-                            finite(origin, &format!("{k}.from"), a)?;
-                            finite(origin, &format!("{k}.to"), b)?;
-                            if n == 0 || (n == 1 && a != b) {
-                                return Err(bad(origin, &format!("{k}.steps"), format!("{n}: expected at least 2 steps (1 only when from = to)")));
-                            }
-                            if n > MAX_AXIS_VALUES {
-                                return Err(bad(origin, &format!("{k}.steps"), format!("{n}: expected at most {MAX_AXIS_VALUES}")));
-                            }
-                            axis_values(a, b, n).into_iter().map(toml::Value::Float).collect()
-                        }
-                        _ => return Err(bad(origin, &k, "expected `values = [...]` or all of `from`, `to`, `steps`")),
-                    }
-                }
-                other => return Err(bad(origin, &k, format!("{other}: expected an array of values, `{{ values = [...] }}` or `{{ from, to, steps }}`"))),
-            };
-            if values.is_empty() {
-                return Err(bad(origin, &k, "expected at least one value"));
-            }
-            if values.len() as u64 > MAX_AXIS_VALUES {
-                return Err(bad(origin, &k, format!("{} values: expected at most {MAX_AXIS_VALUES} per axis (sample the key instead)", values.len())));
-            }
-            for v in &values {
-                check_value(&base, &key, v, origin, &k)?;
-            }
-            axes.push((key, values));
-        }
-        axes.sort_by(|a, b| a.0.cmp(&b.0));
-
-        // Sampled keys.
-        let mut samples: Vec<(String, Dist)> = Vec::new();
-        let mut leaves = Vec::new();
-        flatten("", &raw.sample, &|t| t.contains_key("dist"), &mut leaves)
-            .map_err(|k| duplicate(origin, "sample", &k))?;
-        for (key, v) in leaves {
-            let k = format!("sample.{key}");
-            if axes.iter().any(|(a, _)| a == &key) {
-                return Err(bad(
-                    origin,
-                    &k,
-                    "is also a [sweep] axis: give each key in one place",
-                ));
-            }
-            let dist = match v {
-                toml::Value::Table(t) => {
-                    let rd: RawDist = toml::Value::Table(t)
-                        .try_into()
-                        .map_err(|e: toml::de::Error| bad(origin, &k, e.message()))?;
-                    to_dist(rd, origin, &k)?
-                }
-                toml::Value::Array(_) => {
-                    return Err(bad(
-                        origin,
-                        &k,
-                        "expected a value or a distribution table `{ dist = \"...\", ... }`",
-                    ))
-                }
-                scalar => Dist::Fixed(scalar),
-            };
-            let current = lookup(&base, &key).cloned();
-            let Some(current) = current.filter(|c| !c.is_table()) else {
-                // Let config produce the "unknown key; did you mean" message.
-                let mut t = base.clone();
-                config::set_key(
-                    &mut t,
-                    &key,
-                    toml::Value::Float(0.0),
-                    &format!("{origin} [sample]"),
-                )?;
-                return Err(bad(origin, &k, "unknown parameter key"));
-            };
-            let continuous = matches!(
-                dist,
-                Dist::Uniform { .. }
-                    | Dist::Normal { .. }
-                    | Dist::TruncatedNormal { .. }
-                    | Dist::LogNormal { .. }
-            );
-            if continuous && !current.is_float() {
-                return Err(bad(
-                    origin,
-                    &k,
-                    format!(
-                        "parameter takes {}: expected dist = \"choice\" or \"fixed\"",
-                        match kind_of(&current) {
-                            ValueKind::Int => "integers",
-                            ValueKind::Bool => "true or false",
-                            _ => "a name",
-                        }
-                    ),
-                ));
-            }
-            let probes: Vec<toml::Value> = match &dist {
-                Dist::Fixed(v) => vec![v.clone()],
-                Dist::Choice { values, .. } => values.clone(),
-                Dist::Uniform { lo, hi } => vec![toml::Value::Float(*lo), toml::Value::Float(*hi)],
-                Dist::TruncatedNormal { lo, hi, .. } => {
-                    vec![toml::Value::Float(*lo), toml::Value::Float(*hi)]
-                }
-                // Checked against the whole valid range below.
-                Dist::Normal { .. } | Dist::LogNormal { .. } => vec![],
-            };
-            for v in &probes {
-                check_value(&base, &key, v, origin, &k)?;
-            }
-            let dist = settle_tail(dist, &base, &key, origin, &k)?;
-            samples.push((key, dist));
-        }
-        samples.sort_by(|a, b| a.0.cmp(&b.0));
+        let base = base_table(&raw.base, origin, dir)?;
+        let axes = sweep_axes(&raw.sweep, &base, origin)?;
+        let samples = sampled_keys(&raw.sample, &axes, &base, origin)?;
+        let table = table_input(design, &raw, &axes, &base, origin, dir)?;
         let mut warnings: Vec<String> = samples
             .iter()
             .filter_map(|(key, dist)| mostly_invalid(&base, key, dist, origin))
             .collect();
-
-        // Counts.
-        let has_sweep = !axes.is_empty();
-        let replicates = match (has_sweep, s.cases, s.replicates) {
-            (false, Some(n), None) => n,
-            (true, None, Some(r)) => r,
-            (false, _, Some(_)) => {
-                return Err(bad(
-                    origin,
-                    "study.replicates",
-                    "only with a [sweep]; without one give `study.cases`",
-                ))
-            }
-            (false, None, None) => {
-                return Err(bad(
-                    origin,
-                    "study.cases",
-                    "missing: give the number of cases",
-                ))
-            }
-            (true, _, None) => {
-                return Err(bad(
-                    origin,
-                    "study.replicates",
-                    "missing: a study with a [sweep] gives the replicates per cell",
-                ))
-            }
-            (true, Some(_), Some(_)) => {
-                return Err(bad(
-                    origin,
-                    "study.cases",
-                    "with a [sweep] give `study.replicates` (cases = cells x replicates)",
-                ))
-            }
+        let counts = counts(s, &axes, table.as_ref(), origin)?;
+        let scramblings = check_design(design, s.scramblings, &counts, &samples, origin)?;
+        warnings.extend(design_warnings(design, scramblings, &counts, origin));
+        let cases_per_part = parts(s.cases_per_part, counts.total, origin)?;
+        let wall_limit_s = wall_limit(s.wall_limit_s, origin)?;
+        let (retention, sample_interval_s) =
+            trajectories(&raw.trajectories, &base, counts.total, origin)?;
+        let inputs = input_columns(&axes, &samples, table.as_ref(), &base);
+        let max_modes = max_modes(&base, &axes, &samples, table.as_ref());
+        let sampler = Sampler::new(design, s.seed, counts.replicates, scramblings, &samples);
+        let mut study = Study {
+            name,
+            description: s.description.clone().unwrap_or_default(),
+            seed: s.seed,
+            design,
+            scramblings,
+            replicates: counts.replicates,
+            cells: counts.cells,
+            base,
+            samples,
+            axes,
+            table,
+            sampler,
+            retention,
+            sample_interval_s,
+            wall_limit_s,
+            cases_per_part,
+            inputs,
+            max_modes,
+            canonical: String::new(),
+            hash: String::new(),
+            warnings,
         };
-        let count_key = if has_sweep {
-            "study.replicates"
-        } else {
-            "study.cases"
-        };
-        if replicates == 0 {
-            return Err(bad(origin, count_key, "0: expected at least 1"));
-        }
-        let mut cells: u64 = 1;
-        for (_, v) in &axes {
-            cells = cells
-                .checked_mul(v.len() as u64)
-                .filter(|c| *c <= MAX_CASES)
-                .ok_or_else(|| {
-                    bad(
-                        origin,
-                        "sweep",
-                        format!("too many cells (more than {MAX_CASES})"),
-                    )
-                })?;
-        }
-        let total = cells
-            .checked_mul(replicates)
-            .filter(|t| *t <= MAX_CASES)
-            .ok_or_else(|| {
-                bad(
-                    origin,
-                    count_key,
-                    format!("{replicates}: expected at most {MAX_CASES} cases in all"),
-                )
-            })?;
-        if matches!(design, Design::LatinHypercube | Design::Sobol) && replicates > 1 << 32 {
-            return Err(bad(
-                origin,
-                count_key,
-                format!(
-                    "{replicates}: {} supports at most 2^32 design points",
-                    design.as_str()
-                ),
-            ));
-        }
-        if design == Design::Sobol && !replicates.is_power_of_two() {
-            let below = 1u64 << replicates.ilog2();
-            warnings.push(format!(
-                "{origin}: `{count_key}` = {replicates}: the Sobol' design is balanced only for a \
-                 power of two points (e.g. {below} or {}); other counts lose part of its \
-                 accuracy advantage over Monte Carlo",
-                below.saturating_mul(2)
-            ));
-        }
-        let random = samples.iter().filter(|(_, d)| d.is_random()).count();
-        if design == Design::Sobol && random > SOBOL_MAX_DIMS {
-            return Err(bad(
-                origin,
-                "sample",
-                format!(
-                    "{random} random keys: the Sobol' design supports at most {SOBOL_MAX_DIMS}"
-                ),
-            ));
-        }
-        if design == Design::Saltelli {
-            check_saltelli(origin, count_key, random, replicates)?;
-        }
-        let cases_per_part = s
-            .cases_per_part
-            .unwrap_or_else(|| default_cases_per_part(total));
-        if cases_per_part == 0 {
-            return Err(bad(
-                origin,
-                "study.cases_per_part",
-                "0: expected at least 1",
-            ));
-        }
-        let parts = total.div_ceil(cases_per_part);
-        if parts > super::exec::MAX_PARTS {
-            return Err(bad(
-                origin,
-                "study.cases_per_part",
-                format!(
-                    "{cases_per_part}: {total} cases would need {parts} part files: expected at \
-                     most {} (raise study.cases_per_part to at least {}, or split the study)",
-                    super::exec::MAX_PARTS,
-                    total.div_ceil(super::exec::MAX_PARTS)
-                ),
-            ));
-        }
-        let wall_limit_s = match s.wall_limit_s {
-            None => None,
-            Some(w) if w.is_finite() && w > 0.0 => Some(w),
-            Some(w) => {
-                return Err(bad(
-                    origin,
-                    "study.wall_limit_s",
-                    format!("{w}: expected a positive number of seconds"),
-                ))
-            }
-        };
-
-        // Trajectories.
-        let tr = &raw.trajectories;
-        let sample_interval_s = tr.sample_interval_s.unwrap_or(60.0);
-        if !(sample_interval_s.is_finite() && sample_interval_s > 0.0) {
-            return Err(bad(
-                origin,
-                "trajectories.sample_interval_s",
-                format!("{sample_interval_s}: expected a positive number of seconds"),
-            ));
-        }
-        let time_limit_s = lookup(&base, "events.time_limit_s")
-            .and_then(|v| v.as_float())
-            .unwrap_or(0.0);
-        tether_core::check_trajectory_size(time_limit_s, sample_interval_s)
-            .map_err(|e| bad(origin, "trajectories.sample_interval_s", e))?;
-        if let Some(id) = tr.ids.iter().find(|id| **id >= total) {
-            return Err(bad(
-                origin,
-                "trajectories.ids",
-                format!("{id}: expected a case id below {total}"),
-            ));
-        }
-        let retention = Retention {
-            first: tr.first,
-            ids: tr.ids.iter().copied().collect(),
-            failed: tr.failed,
-            slack: tr.slack,
-        };
-
-        // Input columns, modes.
-        let mut inputs = Vec::new();
-        for key in axes
+        let canon = study.canonical_form(&raw, origin)?;
+        study.canonical = toml::to_string(&canon)
+            .map_err(|e| anyhow::anyhow!("cannot render the canonical spec: {e}"))?;
+        study.hash = Sha256::digest(study.canonical.as_bytes())
             .iter()
-            .map(|a| &a.0)
-            .chain(samples.iter().map(|s| &s.0))
-        {
-            let kind = lookup(&base, key).map(kind_of).unwrap_or(ValueKind::Float);
-            inputs.push(InputColumn {
-                key: key.clone(),
-                column: column_name(key),
-                kind,
-            });
-        }
-        let mut max_modes = lookup(&base, "tether.modes")
-            .and_then(|v| v.as_integer())
-            .unwrap_or(1);
-        for v in axes
-            .iter()
-            .filter(|a| a.0 == "tether.modes")
-            .flat_map(|a| a.1.iter())
-        {
-            max_modes = max_modes.max(v.as_integer().unwrap_or(0));
-        }
-        for (_, d) in samples.iter().filter(|s| s.0 == "tether.modes") {
-            match d {
-                Dist::Fixed(v) => max_modes = v.as_integer().unwrap_or(max_modes),
-                Dist::Choice { values, .. } => {
-                    max_modes = values
-                        .iter()
-                        .filter_map(|v| v.as_integer())
-                        .max()
-                        .unwrap_or(max_modes)
-                }
-                _ => {}
-            }
-        }
+            .map(|b| format!("{b:02x}"))
+            .collect();
+        Ok(study)
+    }
 
-        // Canonical form.
-        let canon = RawSpec {
+    /// The canonical spec: every default filled in, the base as the full parameter tree, axes
+    /// as value lists, distributions with their settled tail policies, a table's values inline.
+    fn canonical_form(&self, raw: &RawSpec, origin: &str) -> anyhow::Result<RawSpec> {
+        let has_sweep = !self.axes.is_empty();
+        let r = &self.retention;
+        Ok(RawSpec {
             study: RawStudy {
-                name: Some(name.clone()),
-                description: s.description.clone(),
-                seed: s.seed,
-                design: Some(design),
-                cases: if has_sweep { None } else { Some(replicates) },
-                replicates: if has_sweep { Some(replicates) } else { None },
-                cases_per_part: Some(cases_per_part),
-                wall_limit_s,
+                name: Some(self.name.clone()),
+                description: raw.study.description.clone(),
+                seed: self.seed,
+                design: Some(self.design),
+                scramblings: (self.scramblings > 1).then_some(self.scramblings),
+                cases: (!has_sweep).then_some(self.replicates),
+                replicates: has_sweep.then_some(self.replicates),
+                cases_per_part: Some(self.cases_per_part),
+                wall_limit_s: self.wall_limit_s,
             },
             base: RawBase {
                 preset: raw.base.preset.clone(),
                 config: None,
-                set: config::to_table(&config::finish(base.clone(), origin)?),
+                set: config::to_table(&config::finish(self.base.clone(), origin)?),
             },
-            sample: samples
+            sample: self
+                .samples
                 .iter()
                 .map(|(k, d)| (k.clone(), dist_to_value(d)))
                 .collect(),
-            sweep: axes
+            sweep: self
+                .axes
                 .iter()
                 .map(|(k, v)| {
                     let mut t = toml::Table::new();
@@ -915,41 +1167,14 @@ impl Study {
                     (k.clone(), toml::Value::Table(t))
                 })
                 .collect(),
+            table: self.table.as_ref().map(TableInput::to_raw),
             trajectories: RawTrajectories {
-                sample_interval_s: Some(sample_interval_s),
-                first: tr.first,
-                ids: retention.ids.iter().copied().collect(),
-                failed: tr.failed,
-                slack: tr.slack,
+                sample_interval_s: Some(self.sample_interval_s),
+                first: r.first,
+                ids: r.ids.iter().copied().collect(),
+                failed: r.failed,
+                slack: r.slack,
             },
-        };
-        let canonical = toml::to_string(&canon)
-            .map_err(|e| anyhow::anyhow!("cannot render the canonical spec: {e}"))?;
-        let hash = Sha256::digest(canonical.as_bytes())
-            .iter()
-            .map(|b| format!("{b:02x}"))
-            .collect();
-        let sampler = Sampler::new(design, s.seed, replicates, &samples);
-        Ok(Study {
-            name,
-            description: s.description.clone().unwrap_or_default(),
-            seed: s.seed,
-            design,
-            replicates,
-            cells,
-            base,
-            samples,
-            axes,
-            sampler,
-            retention,
-            sample_interval_s,
-            wall_limit_s,
-            cases_per_part,
-            inputs,
-            max_modes: max_modes.clamp(1, 64) as usize,
-            canonical,
-            hash,
-            warnings,
         })
     }
 
@@ -968,6 +1193,20 @@ impl Study {
     /// Design.
     pub fn design(&self) -> Design {
         self.design
+    }
+    /// Independent scramblings of a Sobol' design (1 for every other design).
+    pub fn scramblings(&self) -> u32 {
+        self.scramblings
+    }
+    /// The scrambling a replicate belongs to (the `scrambling` column): replicates are
+    /// interleaved, r = K·i + s for point i of scrambling s, so any prefix of K·2^m replicates
+    /// holds the first 2^m points of every scrambling.
+    pub fn scrambling_of(&self, replicate: u64) -> u32 {
+        (replicate % u64::from(self.scramblings)) as u32
+    }
+    /// The inputs of a table design.
+    pub fn table(&self) -> Option<&TableInput> {
+        self.table.as_ref()
     }
     /// Replicates per cell (the case count without a sweep).
     pub fn replicates(&self) -> u64 {
@@ -1002,7 +1241,7 @@ impl Study {
     pub fn samples(&self) -> &[(String, Dist)] {
         &self.samples
     }
-    /// Input columns: axes, then sampled keys.
+    /// Input columns: axes, then sampled keys, then table keys.
     pub fn inputs(&self) -> &[InputColumn] {
         &self.inputs
     }
@@ -1061,6 +1300,17 @@ impl Study {
         out
     }
 
+    /// The (key, value) pairs of a table design's row (nothing for other designs).
+    fn table_row(&self, replicate: u64) -> Vec<(String, toml::Value)> {
+        self.table.as_ref().map_or_else(Vec::new, |t| {
+            t.keys
+                .iter()
+                .cloned()
+                .zip(t.rows[replicate as usize].iter().cloned())
+                .collect()
+        })
+    }
+
     /// The inputs of case `id` (< [`Study::total`]), computed from the id alone.
     pub fn case(&self, id: u64) -> CaseInputs {
         let cell = id / self.replicates;
@@ -1077,7 +1327,8 @@ impl Study {
                     .iter()
                     .map(|s| s.0.clone())
                     .zip(self.sampler.values(replicate)),
-            );
+            )
+            .chain(self.table_row(replicate));
         for (key, v) in settings {
             let shown = v.to_string();
             if let Err(e) = config::set_key(&mut t, &key, v, "sample") {
