@@ -547,6 +547,8 @@ pub fn cell(a: &dyn Array, i: usize) -> Cell {
     let any = a.as_any();
     if let Some(x) = any.downcast_ref::<UInt64Array>() {
         Cell::U(x.value(i))
+    } else if let Some(x) = any.downcast_ref::<UInt32Array>() {
+        Cell::U(u64::from(x.value(i)))
     } else if let Some(x) = any.downcast_ref::<Int64Array>() {
         Cell::I(x.value(i))
     } else if let Some(x) = any.downcast_ref::<Float64Array>() {

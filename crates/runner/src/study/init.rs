@@ -13,6 +13,7 @@
 //!   `study.toml`), leaves anything else in place, and refuses while another worker holds a
 //!   live lease.
 
+use super::design::Design;
 use super::integrity::{refuse_problems, scan, Check};
 use super::layout::{parse_part_file, Layout, Owner, SUBDIRS};
 use super::lease;
@@ -122,6 +123,33 @@ fn init_in_place(study: &Study, out: &Path) -> Result<Layout> {
     Ok(layout)
 }
 
+/// Why two specs of the same design cannot share a directory, in plain words, where the
+/// difference is one users make on purpose: a resized Latin hypercube, a changed table file, a
+/// resized Monte Carlo or Sobol' study. Empty otherwise.
+fn why_different(old: &Study, new: &Study) -> String {
+    let (n0, n1) = (old.replicates(), new.replicates());
+    let resized = old.design() == new.design() && n0 != n1;
+    match new.design() {
+        Design::LatinHypercube if resized => format!(
+            ". It is a Latin hypercube of {n0} replicates and this one has {n1}: a Latin hypercube puts one point in each of N equal-probability strata, so a new count moves every stratum and none of the old rows belongs to the new design. An LHS study cannot be extended or resized; run the new count as a new study"
+        ),
+        Design::Table => match (old.table().and_then(|t| t.sha256.as_deref()), new.table().and_then(|t| t.sha256.as_deref())) {
+            (Some(a), Some(b)) if a != b => format!(
+                ". The table file changed (sha256 {} then, {} now): a table study's rows are its design and cannot be extended; run the new table as a new study",
+                &a[..16.min(a.len())],
+                &b[..16.min(b.len())]
+            ),
+            _ => String::new(),
+        },
+        Design::MonteCarlo | Design::Sobol if resized && old.scramblings() == new.scramblings() => format!(
+            ". It has {n0} replicates and this one {n1}: the first rows of a {} study do not depend on the count, but a directory holds one spec; run the new count into a new --out (its first {} replicates per cell repeat these rows)",
+            new.design().as_str(),
+            n0.min(n1)
+        ),
+        _ => String::new(),
+    }
+}
+
 fn join(study: &Study, out: &Path, resume: bool) -> Result<Layout> {
     let shown = out.display();
     let old = super::exec::existing_study(out).map_err(|e| {
@@ -134,10 +162,11 @@ fn join(study: &Study, out: &Path, resume: bool) -> Result<Layout> {
     };
     if old.hash() != study.hash() {
         return Err(InputError(format!(
-            "--out {shown}: holds another study: it was started from a different spec (`{}`, spec sha256 {}; this spec: {}): use another --out, or --force to replace it",
+            "--out {shown}: holds another study: it was started from a different spec (`{}`, spec sha256 {}; this spec: {}){}: use another --out, or --force to replace it",
             old.name(),
             &old.hash()[..16],
-            &study.hash()[..16]
+            &study.hash()[..16],
+            why_different(&old, study)
         ))
         .into());
     }

@@ -78,25 +78,30 @@ fn tail_words(tail: &Tail, x: impl Fn(f64) -> f64, bottom: &str) -> String {
     }
 }
 
-fn design_words(d: Design) -> &'static str {
-    match d {
-        Design::MonteCarlo => "independent draws; extendable: more replicates keep rows 0..R unchanged",
-        Design::LatinHypercube => "one draw per equal-probability stratum; not extendable: changing the replicate count moves every stratum, so a resized LHS is a new study; intervals that treat rows as independent are conservative",
-        Design::Sobol => "Owen-scrambled Sobol' points; extendable by prefixes: balance holds at powers of two",
-        Design::Table => "one case per row of the user's table of input values (copied into study.toml with the file's SHA-256); not extendable: the rows are the design, and intervals treat them as independent draws only if the table was drawn that way",
-        Design::Saltelli => "Saltelli rows for Sobol' indices: N base points of a scrambled 2k-dimensional Sobol' sequence, k + 2 rows each (tether study sensitivity); not a probability sample of the inputs for P(...)",
+/// What the design is, whether it can be extended and what its intervals mean, in words.
+fn design_words(s: &Study) -> String {
+    match s.design() {
+        Design::MonteCarlo => "independent draws; extendable: any prefix (more replicates keep rows 0..R unchanged); binomial and t intervals apply as printed".into(),
+        Design::LatinHypercube => "one draw per equal-probability stratum; not extendable: changing the replicate count moves every stratum, so a resized LHS is a new study; the printed intervals treat rows as independent draws and are conservative (an LHS mean is at least as precise as a Monte Carlo mean of the same count)".into(),
+        Design::Sobol if s.scramblings() > 1 => format!("{} independent Owen scramblings of one Sobol' point set, interleaved (replicate r is point r div {k} of scrambling r mod {k}); extendable by power-of-two prefixes ({k}·2^m replicates); error estimates from the spread of the {k} scrambling means (randomised QMC, Student t with {} degrees of freedom)", s.scramblings(), s.scramblings() - 1, k = s.scramblings()),
+        Design::Sobol => "Owen-scrambled Sobol' points; extendable by power-of-two prefixes (balance holds at powers of two); binomial intervals over the points are not randomised-QMC error estimates: give `scramblings = K` for those".into(),
+        Design::Saltelli => "Saltelli rows for Sobol' indices: N base points of a scrambled 2k-dimensional Sobol' sequence, k + 2 rows each (tether study sensitivity); not a probability sample of the inputs for P(...)".into(),
+        Design::Table => "one case per row of the user's table of input values (copied into study.toml with the file's SHA-256); not extendable: the rows are the design; intervals treat the rows as independent draws, which holds only if the table was drawn that way".into(),
     }
 }
 
 /// The design's warnings.
 pub fn warnings(s: &Study) -> Vec<String> {
     let mut w = Vec::new();
-    if s.design() == Design::Sobol && !s.replicates().is_power_of_two() {
+    let k = u64::from(s.scramblings());
+    let per = s.replicates() / k;
+    if s.design() == Design::Sobol && !per.is_power_of_two() {
         w.push(format!(
-            "Sobol' design with {} replicates, not a power of two: the points are balanced only at 2^m (use {} or {})",
+            "Sobol' design with {} replicates{}, not a power of two: the points are balanced only at 2^m (use {} or {})",
             s.replicates(),
-            s.replicates().next_power_of_two() / 2,
-            s.replicates().next_power_of_two()
+            if k > 1 { format!(" ({per} per scrambling)") } else { String::new() },
+            k * (per.next_power_of_two() / 2),
+            k * per.next_power_of_two()
         ));
     }
     w
@@ -212,7 +217,7 @@ pub fn report(s: &Study, origin: &str, pilot_cases: u64) -> Result<String> {
         );
     }
     let _ = writeln!(o, "  design: {}, seed {}", s.design().as_str(), s.seed());
-    let _ = writeln!(o, "    {}", design_words(s.design()));
+    let _ = writeln!(o, "    {}", design_words(s));
     let _ = writeln!(
         o,
         "  cases: {} = {} cell(s) x {} replicate(s), in {} part(s) of {}",

@@ -900,11 +900,29 @@ fn check_design(
     Ok(k)
 }
 
-/// Legal design choices that lose accuracy: a Sobol' block that is not a power of two points.
+/// What `study check` and `study run` say about the design: a Latin hypercube's intervals are
+/// conservative and it cannot be extended, nor can a table; a Sobol' block that is not a power
+/// of two points loses accuracy.
 fn design_warnings(design: Design, scramblings: u32, c: &Counts, origin: &str) -> Vec<String> {
     let per = c.replicates / u64::from(scramblings);
-    if design != Design::Sobol || per.is_power_of_two() {
-        return Vec::new();
+    match design {
+        Design::LatinHypercube => {
+            return vec![format!(
+            "{origin}: design latin_hypercube: intervals that treat its rows as independent draws \
+             are conservative (wider than the design's true error), and the study cannot be \
+             extended: a new case count moves every stratum, so it is a new study"
+        )]
+        }
+        Design::Table => {
+            return vec![format!(
+            "{origin}: design table: the {} rows are the design, so the study cannot be extended; \
+             intervals treat the rows as independent draws, which holds only if the table was \
+             drawn that way",
+            c.replicates
+        )]
+        }
+        Design::Sobol if !per.is_power_of_two() => {}
+        _ => return Vec::new(),
     }
     let below = 1u64 << per.ilog2();
     let (what, unit) = match scramblings {
@@ -1421,29 +1439,37 @@ fn mostly_invalid(base: &toml::Table, key: &str, dist: &Dist, origin: &str) -> O
     })
 }
 
+/// A number > 0 (a standard deviation).
+fn positive(origin: &str, key: &str, v: f64) -> anyhow::Result<f64> {
+    finite(origin, key, v)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(bad(origin, key, format!("{v}: expected a number > 0")))
+    }
+}
+
+/// Finite bounds with lo < hi.
+fn ordered(origin: &str, k: &str, lo: f64, hi: f64) -> anyhow::Result<()> {
+    finite(origin, &format!("{k}.lo"), lo)?;
+    finite(origin, &format!("{k}.hi"), hi)?;
+    if lo < hi {
+        Ok(())
+    } else {
+        Err(bad(
+            origin,
+            k,
+            format!(
+                "lo = {lo}, hi = {hi}: expected lo < hi (for a single value use dist = \"fixed\")"
+            ),
+        ))
+    }
+}
+
+/// Stage 2 of one distribution table (its parameter's range is checked later).
 fn to_dist(rd: RawDist, origin: &str, k: &str) -> anyhow::Result<Dist> {
     let fin = |name: &str, v: f64| finite(origin, &format!("{k}.{name}"), v);
-    let pos = |name: &str, v: f64| -> anyhow::Result<f64> {
-        fin(name, v)?;
-        if v > 0.0 {
-            Ok(v)
-        } else {
-            Err(bad(
-                origin,
-                &format!("{k}.{name}"),
-                format!("{v}: expected a number > 0"),
-            ))
-        }
-    };
-    let order = |lo: f64, hi: f64| -> anyhow::Result<()> {
-        fin("lo", lo)?;
-        fin("hi", hi)?;
-        if lo < hi {
-            Ok(())
-        } else {
-            Err(bad(origin, k, format!("lo = {lo}, hi = {hi}: expected lo < hi (for a single value use dist = \"fixed\")")))
-        }
-    };
+    let pos = |name: &str, v: f64| positive(origin, &format!("{k}.{name}"), v);
     Ok(match rd {
         RawDist::Fixed { value } => {
             if value.is_table() || value.is_array() {
@@ -1456,7 +1482,7 @@ fn to_dist(rd: RawDist, origin: &str, k: &str) -> anyhow::Result<Dist> {
             Dist::Fixed(value)
         }
         RawDist::Uniform { lo, hi } => {
-            order(lo, hi)?;
+            ordered(origin, k, lo, hi)?;
             Dist::Uniform { lo, hi }
         }
         RawDist::Normal {
@@ -1472,7 +1498,7 @@ fn to_dist(rd: RawDist, origin: &str, k: &str) -> anyhow::Result<Dist> {
         RawDist::TruncatedNormal { mean, std, lo, hi } => {
             fin("mean", mean)?;
             pos("std", std)?;
-            order(lo, hi)?;
+            ordered(origin, k, lo, hi)?;
             let mass = truncated_mass(mean, std, lo, hi);
             if mass.is_nan() || mass <= 1e-12 {
                 return Err(bad(origin, k, format!("[{lo}, {hi}] holds probability {mass:e} of the normal: expected an interval nearer the mean")));
@@ -1489,38 +1515,42 @@ fn to_dist(rd: RawDist, origin: &str, k: &str) -> anyhow::Result<Dist> {
             sigma: pos("sigma", sigma)?,
             tail: requested_tail(truncate, on_invalid, origin, k)?,
         },
-        RawDist::Choice { values, weights } => {
-            if values.is_empty() {
-                return Err(bad(
-                    origin,
-                    &format!("{k}.values"),
-                    "expected at least one value",
-                ));
-            }
-            let weights = weights.unwrap_or_else(|| vec![1.0; values.len()]);
-            if weights.len() != values.len() {
-                return Err(bad(
-                    origin,
-                    &format!("{k}.weights"),
-                    format!(
-                        "{} weights for {} values: expected one per value",
-                        weights.len(),
-                        values.len()
-                    ),
-                ));
-            }
-            if weights.iter().any(|w| !(w.is_finite() && *w >= 0.0))
-                || weights.iter().sum::<f64>() <= 0.0
-            {
-                return Err(bad(
-                    origin,
-                    &format!("{k}.weights"),
-                    "expected finite weights >= 0 with a positive sum",
-                ));
-            }
-            Dist::Choice { values, weights }
-        }
+        RawDist::Choice { values, weights } => choice(values, weights, origin, k)?,
     })
+}
+
+/// A choice: at least one value, one finite weight ≥ 0 per value (default equal), positive sum.
+fn choice(
+    values: Vec<toml::Value>,
+    weights: Option<Vec<f64>>,
+    origin: &str,
+    k: &str,
+) -> anyhow::Result<Dist> {
+    let wk = format!("{k}.weights");
+    if values.is_empty() {
+        return Err(bad(
+            origin,
+            &format!("{k}.values"),
+            "expected at least one value",
+        ));
+    }
+    let weights = weights.unwrap_or_else(|| vec![1.0; values.len()]);
+    if weights.len() != values.len() {
+        let msg = format!(
+            "{} weights for {} values: expected one per value",
+            weights.len(),
+            values.len()
+        );
+        return Err(bad(origin, &wk, msg));
+    }
+    if weights.iter().any(|w| !(w.is_finite() && *w >= 0.0)) || weights.iter().sum::<f64>() <= 0.0 {
+        return Err(bad(
+            origin,
+            &wk,
+            "expected finite weights >= 0 with a positive sum",
+        ));
+    }
+    Ok(Dist::Choice { values, weights })
 }
 
 /// The tail policy a distribution table asks for, before the valid range is known: `Inside`
