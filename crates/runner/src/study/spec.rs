@@ -1789,6 +1789,46 @@ modes = { dist = "choice", values = [2, 3] }
     }
 
     #[test]
+    fn scrambling_zero_is_the_one_scrambling_point_set() {
+        let spec = "[study]\nseed = 4\ndesign = \"sobol\"\nSCRAMBLINGScases = N\n[sample]\n\"initial.alpha_rad\" = { dist = \"uniform\", lo = -0.2, hi = 0.2 }\n";
+        let one = study(&spec.replace("SCRAMBLINGS", "").replace("N", "8")).unwrap();
+        let four = study(
+            &spec
+                .replace("SCRAMBLINGS", "scramblings = 4\n")
+                .replace("N", "32"),
+        )
+        .unwrap();
+        assert_eq!((one.scramblings(), four.scramblings()), (1, 4));
+        // Interleaved: replicate 4i of the K = 4 study is point i of scrambling 0, which is
+        // point i of the one-scrambling study (same Owen seed).
+        for i in 0..8 {
+            assert_eq!(four.scrambling_of(4 * i), 0);
+            assert_eq!(four.case(4 * i).values, one.case(i).values, "point {i}");
+            assert_ne!(four.case(4 * i + 1).values, one.case(i).values, "point {i}");
+        }
+        // The canonical form keeps K (and the hash changes with it); K = 1 writes nothing.
+        assert!(four.canonical().contains("scramblings = 4"));
+        assert!(!one.canonical().contains("scramblings"));
+        assert_eq!(study(four.canonical()).unwrap().hash(), four.hash());
+    }
+
+    #[test]
+    fn an_inline_table_round_trips_through_the_canonical_form() {
+        let spec = "[study]\nseed = 1\ndesign = \"table\"\n[table]\ncolumns = [\"tether.modes\", \"initial.alpha_rad\"]\nrows = [[2, -0.1], [3, 0.05]]\n";
+        let s = study(spec).unwrap();
+        assert_eq!(s.total(), 2);
+        // Keys sorted; values of each key's type.
+        let t = s.table().unwrap();
+        assert_eq!(t.keys, ["initial.alpha_rad", "tether.modes"]);
+        assert_eq!(
+            s.case(1).values,
+            [toml::Value::Float(0.05), toml::Value::Integer(3)]
+        );
+        assert_eq!(s.max_modes(), 3);
+        assert_eq!(study(s.canonical()).unwrap().hash(), s.hash());
+    }
+
+    #[test]
     fn bad_inputs_name_the_key() {
         let cases = [
             (
