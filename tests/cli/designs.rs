@@ -330,9 +330,18 @@ fn csv_table_rows_are_the_tables_values_across_threads_shards_and_machines() {
         read_cases(&shards).unwrap(),
         "shards"
     );
-    // The study directory is self-contained and its hash covers the file: the SHA-256 of the
-    // CSV's bytes (computed here) is in study.toml, and with the CSV gone a resume from the
-    // directory's own study.toml (another machine) joins the run.
+    self_contained_and_refused_when_the_table_changes(t.path(), &csv, &spec, &one);
+}
+
+/// The study directory is self-contained and its hash covers the file: the SHA-256 of the
+/// CSV's bytes (computed here) is in study.toml, and with the CSV gone a resume from the
+/// directory's own study.toml (another machine) joins the run.
+fn self_contained_and_refused_when_the_table_changes(
+    dir: &Path,
+    csv: &Path,
+    spec: &Path,
+    one: &Path,
+) {
     let sha: String = sha2::Sha256::digest(CSV.as_bytes())
         .iter()
         .map(|b| format!("{b:02x}"))
@@ -342,30 +351,26 @@ fn csv_table_rows_are_the_tables_values_across_threads_shards_and_machines() {
         toml.contains(&format!("source_sha256 = \"{sha}\"")),
         "{toml}"
     );
-    std::fs::remove_file(&csv).unwrap();
+    std::fs::remove_file(csv).unwrap();
     let own = one.join("study.toml");
     run_ok(&[
         "study",
         "run",
         s(&own),
         "--out",
-        s(&one),
+        s(one),
         "--resume",
         "--quiet",
     ]);
     // A changed table is another study, and the refusal says why.
-    write(
-        t.path(),
-        "runs.csv",
-        &CSV.replace("0.12,1.05,1", "0.12,1.06,1"),
-    );
+    write(dir, "runs.csv", &CSV.replace("0.12,1.05,1", "0.12,1.06,1"));
     let o = tether()
         .args([
             "study",
             "run",
-            s(&spec),
+            s(spec),
             "--out",
-            s(&one),
+            s(one),
             "--resume",
             "--quiet",
         ])
@@ -505,32 +510,38 @@ fn bad_tables_are_refused_naming_file_row_column_and_value() {
         ),
     ];
     for (what, csv, want) in cases {
-        let t = tempfile::tempdir().unwrap();
-        let name = if csv.is_some() {
-            "runs.csv"
-        } else {
-            "missing.csv"
-        };
-        if let Some(text) = csv {
-            write(t.path(), "runs.csv", text);
-        }
-        let spec = write(t.path(), "table.toml", &TABLE_SPEC.replace("TABLE", name));
-        let out = t.path().join("out");
-        for cmd in [
-            vec!["study", "check", s(&spec), "--pilot", "0"],
-            vec!["study", "run", s(&spec), "--out", s(&out), "--quiet"],
-        ] {
-            let o = tether().args(&cmd).output().unwrap();
-            let err = String::from_utf8_lossy(&o.stderr);
-            assert_eq!(o.status.code(), Some(2), "{what}: {err}");
-            assert!(err.contains(name), "{what}: names the file: {err}");
-            for w in *want {
-                assert!(err.contains(w), "{what}: {w:?} in {err}");
-            }
-            assert!(!err.contains("panicked"), "{err}");
-        }
-        assert!(!out.exists(), "{what}: nothing written");
+        refused(what, *csv, want);
     }
+}
+
+/// A table (None: no file) is refused by `check` and `run` with exit 2, naming the file and
+/// each of `want`, and nothing is written.
+fn refused(what: &str, csv: Option<&str>, want: &[&str]) {
+    let t = tempfile::tempdir().unwrap();
+    let name = if csv.is_some() {
+        "runs.csv"
+    } else {
+        "missing.csv"
+    };
+    if let Some(text) = csv {
+        write(t.path(), "runs.csv", text);
+    }
+    let spec = write(t.path(), "table.toml", &TABLE_SPEC.replace("TABLE", name));
+    let out = t.path().join("out");
+    for cmd in [
+        vec!["study", "check", s(&spec), "--pilot", "0"],
+        vec!["study", "run", s(&spec), "--out", s(&out), "--quiet"],
+    ] {
+        let o = tether().args(&cmd).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{what}: {err}");
+        assert!(err.contains(name), "{what}: names the file: {err}");
+        for w in want {
+            assert!(err.contains(w), "{what}: {w:?} in {err}");
+        }
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    assert!(!out.exists(), "{what}: nothing written");
 }
 
 #[test]
@@ -614,7 +625,7 @@ fn sobol_scramblings_are_balanced_prefixes_with_a_scrambling_column() {
         Cell::F(b) => (f64::from_bits(*b) - lo) / (hi - lo),
         other => panic!("{other:?}"),
     };
-    let mut strata = vec![[[false; 8]; 2]; 4];
+    let mut strata = [[[false; 8]; 2]; 4];
     for row in &rows {
         let (Cell::U(r), Cell::U(k)) = (&row[2], &row[3]) else {
             panic!("{row:?}")
