@@ -224,6 +224,23 @@ fn run_ok(args: &[&str]) {
     );
 }
 
+/// Runs a spec into `one` on one thread and into `two` on two.
+fn run_on_one_and_two_threads(spec: &Path, one: &Path, two: &Path) {
+    for (out, threads) in [(one, "1"), (two, "2")] {
+        let args = [
+            "study",
+            "run",
+            s(spec),
+            "--out",
+            s(out),
+            "--threads",
+            threads,
+            "--quiet",
+        ];
+        run_ok(&args);
+    }
+}
+
 /// (alpha, density, modes) of every row, by case id.
 fn table_rows(out: &Path) -> Vec<(u64, f64, f64, i64)> {
     let (names, rows) = read_cases(out).unwrap();
@@ -278,26 +295,7 @@ fn csv_table_rows_are_the_tables_values_across_threads_shards_and_machines() {
         t.path().join("two"),
         t.path().join("sh"),
     );
-    run_ok(&[
-        "study",
-        "run",
-        s(&spec),
-        "--out",
-        s(&one),
-        "--threads",
-        "1",
-        "--quiet",
-    ]);
-    run_ok(&[
-        "study",
-        "run",
-        s(&spec),
-        "--out",
-        s(&two),
-        "--threads",
-        "2",
-        "--quiet",
-    ]);
+    run_on_one_and_two_threads(&spec, &one, &two);
     for i in ["0/2", "1/2"] {
         run_ok(&[
             "study",
@@ -595,26 +593,7 @@ fn sobol_scramblings_are_balanced_prefixes_with_a_scrambling_column() {
         &SOBOL_SPEC.replace("K", "4").replace("N", "32"),
     );
     let (one, two) = (t.path().join("one"), t.path().join("two"));
-    run_ok(&[
-        "study",
-        "run",
-        s(&spec),
-        "--out",
-        s(&one),
-        "--threads",
-        "1",
-        "--quiet",
-    ]);
-    run_ok(&[
-        "study",
-        "run",
-        s(&spec),
-        "--out",
-        s(&two),
-        "--threads",
-        "2",
-        "--quiet",
-    ]);
+    run_on_one_and_two_threads(&spec, &one, &two);
     let (names, rows) = read_cases(&one).unwrap();
     assert_eq!((names, rows.clone()), read_cases(&two).unwrap(), "threads");
     let (names, _) = read_cases(&one).unwrap();

@@ -234,6 +234,16 @@ pub fn report(s: &Study, origin: &str, pilot_cases: u64) -> Result<String> {
     for (k, d) in s.samples() {
         let _ = writeln!(o, "  sample {k}: {}", describe(d));
     }
+    if let Some(t) = s.table() {
+        let _ = writeln!(
+            o,
+            "  table  {} rows of {} from {} (sha256 {})",
+            t.rows.len(),
+            t.keys.join(", "),
+            t.source.as_deref().unwrap_or("the spec's [table]"),
+            t.sha256.as_deref().unwrap_or("-")
+        );
+    }
     let cols: Vec<&str> = s.inputs().iter().map(|c| c.column.as_str()).collect();
     let _ = writeln!(o, "  input columns: {}", cols.join(", "));
     let p = pilot(s, pilot_cases);
