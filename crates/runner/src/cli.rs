@@ -1,7 +1,7 @@
 //! Command-line interface: `tether simulate`, `tether config`, `tether presets`,
-//! `tether study …` and `tether paper`.
+//! `tether study …`, `tether paper` and `tether docs`.
 
-use crate::{config, paper, report, study, traj_io, InputError};
+use crate::{config, docs, paper, report, study, traj_io, InputError};
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
@@ -29,6 +29,8 @@ pub enum Command {
     Presets,
     /// Regenerate the paper's figures and tables (results/paper/).
     Paper(paper::PaperArgs),
+    /// Re-run the generated blocks of the Markdown docs: `--check` or `--write`.
+    Docs(docs::DocsArgs),
     /// Monte Carlo and sweep studies.
     Study {
         /// Study subcommand.
@@ -99,6 +101,7 @@ pub fn run() -> Result<()> {
         }
         Command::Study { cmd } => study::run(cmd),
         Command::Paper(a) => paper::run(a),
+        Command::Docs(a) => docs::run(a),
     }
 }
 

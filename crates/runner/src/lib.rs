@@ -7,6 +7,7 @@
 pub mod atomic;
 pub mod cli;
 pub mod config;
+pub mod docs;
 pub mod paper;
 pub mod report;
 pub mod study;
