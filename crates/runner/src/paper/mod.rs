@@ -3,7 +3,7 @@
 //! `paper-thrust`, `paper-tension-only`, `paper-fast`) and the stationkeeping check, draws PNG
 //! figures analogous to the paper's Figs. 1–9 (thrust-augmented solid, tension-only dashed),
 //! and writes `README.md` with the paper's headline numbers beside ours (relative errors and the
-//! issue's tolerances), the parameter set with its plausible ranges, and a one-at-a-time
+//! project's tolerances), the parameter set with its plausible ranges, and a one-at-a-time
 //! sensitivity table (each unknown parameter at both ends of its range). Everything is
 //! deterministic: the same binary writes the same bytes; there are no timestamps. `--check`
 //! regenerates into a temporary folder and compares with the committed files.
