@@ -12,7 +12,10 @@ use tether_core::ode::Method;
 use tether_core::params::TensionModel;
 use tether_core::{simulate, Params, RunOptions, Summary};
 
-const PRESETS: [(&str, fn() -> Params); 3] = [
+/// A preset's constructor.
+type Build = fn() -> Params;
+
+const PRESETS: [(&str, Build); 3] = [
     ("paper-thrust", Params::paper_thrust),
     ("paper-tension-only", Params::paper_tension_only),
     ("paper-fast", Params::paper_fast),
@@ -34,18 +37,15 @@ fn solve(base: &Params, modes: usize, method: Method, rtol: f64) -> Summary {
         .0
 }
 
-/// The end-event time: retrieval or slack.
-fn end_time(s: &Summary) -> f64 {
-    s.retrieval_time_s.or(s.slack_time_s).unwrap_or(f64::NAN)
-}
-
-/// |a − b|/|b|, or |a − b| where b = 0 (the tension-only impulse).
-fn rel_err(a: f64, b: f64) -> f64 {
-    if b == 0.0 {
-        (a - b).abs()
-    } else {
-        ((a - b) / b).abs()
-    }
+/// Relative errors of the end-event time (retrieval or slack) and of the total impulse against
+/// `reference` (absolute where the reference is 0: the tension-only impulse).
+fn errors(s: &Summary, reference: &Summary) -> (f64, f64) {
+    let event = |s: &Summary| s.retrieval_time_s.or(s.slack_time_s).unwrap_or(f64::NAN);
+    let rel = |a: f64, b: f64| (a - b).abs() / if b == 0.0 { 1.0 } else { b.abs() };
+    (
+        rel(event(s), event(reference)),
+        rel(s.total_impulse_n_s, reference.total_impulse_n_s),
+    )
 }
 
 /// Largest errors (time, impulse) and the range of RHS evaluations over a set of rows.
@@ -87,8 +87,7 @@ fn convergence_table() {
             for nu in MODES {
                 for rtol in RTOLS {
                     let s = solve(&base, nu, method, rtol);
-                    let e_t = rel_err(end_time(&s), end_time(&reference));
-                    let e_j = rel_err(s.total_impulse_n_s, reference.total_impulse_n_s);
+                    let (e_t, e_j) = errors(&s, &reference);
                     println!(
                         "| {preset} | {name} | {nu} | {rtol:.0e} | {} | {e_t:.1e} | {e_j:.1e} |",
                         s.rhs_evals
@@ -129,7 +128,7 @@ fn tension_table() {
         let mut p = base.clone();
         p.events.tension_model = TensionModel::Modal;
         let s = solve(&p, nu, p.solver.method, p.solver.rtol);
-        times.push(format!("{:.0}", end_time(&s)));
+        times.push(format!("{:.0}", s.retrieval_time_s.unwrap_or(f64::NAN)));
         lengths.push(format!("{:.0}", s.axial_on_length_m.unwrap_or(f64::NAN)));
     }
     let m = solve(
@@ -148,7 +147,7 @@ fn tension_table() {
     println!(
         "| retrieval time [s] | {} | {:.1} |",
         times.join(" | "),
-        end_time(&m)
+        m.retrieval_time_s.unwrap_or(f64::NAN)
     );
     println!(
         "| length at 2 N switch [m] | {} | {:.0} |",
