@@ -311,6 +311,16 @@ fn command(text: impl AsRef<str>, file: &Path, line0: usize) -> Result<Cmd> {
         .split_whitespace()
         .collect::<Vec<_>>()
         .join(" ");
+    let outside = |f: &PathBuf| {
+        f.is_absolute() || f.components().any(|c| c == std::path::Component::ParentDir)
+    };
+    if let Some(f) = figure_args(&main).iter().find(|f| outside(f)) {
+        let what = format!(
+            "--figure {}: expected a path inside the repository (relative, without `..`)",
+            f.display()
+        );
+        return Err(bad(file, line0, &what).into());
+    }
     Ok(Cmd {
         shown,
         words: main,
