@@ -16,10 +16,11 @@ use super::dataset::Cell;
 use super::frame::Frame;
 use crate::InputError;
 use anyhow::Result;
+use tether_stats::rqmc::{block_fraction_interval, block_mean_interval};
 use tether_stats::{means, proportions, Estimate};
 
 /// Method name of the randomised-QMC intervals.
-pub const RQMC_METHOD: &str = "rqmc_student_t";
+pub const RQMC_METHOD: &str = tether_stats::rqmc::METHOD;
 
 /// The scrambling (block) of every row of a dataset with K ≥ 2 independent scramblings.
 #[derive(Debug, Clone, PartialEq)]
@@ -113,10 +114,32 @@ impl Blocks {
         value: impl Fn(usize) -> Option<f64>,
         confidence: f64,
     ) -> tether_stats::Result<Option<Estimate>> {
+        self.interval_by(rows, value, confidence, block_mean_interval)
+    }
+
+    /// [`Self::interval`] of an event's block fractions, clipped to [0, 1]
+    /// ([`block_fraction_interval`]).
+    pub fn fraction_interval(
+        &self,
+        rows: &[usize],
+        event: impl Fn(usize) -> bool,
+        confidence: f64,
+    ) -> tether_stats::Result<Option<Estimate>> {
+        let value = |r| Some(f64::from(u8::from(event(r))));
+        self.interval_by(rows, value, confidence, block_fraction_interval)
+    }
+
+    fn interval_by(
+        &self,
+        rows: &[usize],
+        value: impl Fn(usize) -> Option<f64>,
+        confidence: f64,
+        estimator: fn(&[f64], f64) -> tether_stats::Result<Estimate>,
+    ) -> tether_stats::Result<Option<Estimate>> {
         let Some((means, n)) = self.block_means(rows, value) else {
             return Ok(None);
         };
-        let mut e = block_mean_interval(&means, confidence)?;
+        let mut e = estimator(&means, confidence)?;
         e.n = n;
         Ok(Some(e))
     }
@@ -152,16 +175,6 @@ impl Blocks {
     }
 }
 
-/// The randomised-QMC interval of the mean of independent block estimates: their mean, standard
-/// error sd/√K, Student t with K − 1 degrees of freedom, method `rqmc_student_t`; `n` is K.
-/// It has the semantics of `tether_stats::rqmc::block_mean_interval`, which replaces it when the
-/// statistics crate provides it.
-fn block_mean_interval(block_means: &[f64], confidence: f64) -> tether_stats::Result<Estimate> {
-    let mut e = means::student_t(block_means, confidence)?;
-    e.method = RQMC_METHOD;
-    Ok(e)
-}
-
 /// The fraction of `rows` with `event`: Wilson over the rows, or (with `blocks`) the RQMC
 /// interval of the blocks' event fractions (None when a block has no rows). `n` is the number
 /// of rows either way.
@@ -172,7 +185,7 @@ pub fn proportion(
     confidence: f64,
 ) -> tether_stats::Result<Option<Estimate>> {
     match blocks {
-        Some(b) => b.interval(rows, |r| Some(f64::from(u8::from(event(r)))), confidence),
+        Some(b) => b.fraction_interval(rows, event, confidence),
         None => {
             let k = rows.iter().filter(|&&r| event(r)).count() as u64;
             proportions::wilson(k, rows.len() as u64, confidence).map(Some)
@@ -242,10 +255,12 @@ mod tests {
         assert_eq!(e.method, RQMC_METHOD);
         assert_eq!(e.n, 20);
         assert!((e.estimate - 0.2).abs() < 1e-15);
+        // The upper end is the estimate plus the half-width; the lower end is clipped at 0.
         assert!(
-            (e.half_width() - 3.182446 * 0.0816497).abs() < 1e-5,
+            (e.upper - e.estimate - 3.182446 * 0.0816497).abs() < 1e-5,
             "{e:?}"
         );
+        assert_eq!(e.lower, 0.0);
         // Without blocks: Wilson over the 20 rows.
         let w = proportion(&rows, |r| events.contains(&r), None, 0.95)
             .unwrap()
@@ -373,7 +388,9 @@ mod commands {
         assert_eq!((p.count, p.estimate.n, p.blocks), (4, 32, Some(4)));
         assert_eq!(p.estimate.method, RQMC_METHOD);
         assert!((p.estimate.estimate - 0.125).abs() < 1e-15);
-        assert!((p.estimate.half_width() - T3 * 0.102_062_1 / 2.0).abs() < 1e-6);
+        // Upper end: estimate + t·s/√K; the lower end is clipped at 0.
+        assert!((p.estimate.upper - 0.125 - T3 * 0.102_062_1 / 2.0).abs() < 1e-6);
+        assert_eq!(p.estimate.lower, 0.0);
         assert!(
             p.population.contains("4 independent scramblings"),
             "{}",
