@@ -184,12 +184,19 @@ pub fn proportion(
     blocks: Option<&Blocks>,
     confidence: f64,
 ) -> tether_stats::Result<Option<Estimate>> {
+    let wilson = || {
+        let k = rows.iter().filter(|&&r| event(r)).count() as u64;
+        proportions::wilson(k, rows.len() as u64, confidence).map(Some)
+    };
     match blocks {
-        Some(b) => b.fraction_interval(rows, event, confidence),
-        None => {
-            let k = rows.iter().filter(|&&r| event(r)).count() as u64;
-            proportions::wilson(k, rows.len() as u64, confidence).map(Some)
-        }
+        // Blocks that all give the same fraction (e.g. no event anywhere) carry no information
+        // on the error: the zero-width RQMC interval would claim certainty, so the Wilson
+        // interval over the rows (conservative for a scrambled net) is reported instead.
+        Some(b) => match b.fraction_interval(rows, &event, confidence)? {
+            Some(e) if e.lower == e.upper => wilson(),
+            other => Ok(other),
+        },
+        None => wilson(),
     }
 }
 
