@@ -22,7 +22,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 use tether_core::ode::OdeSystem;
 use tether_core::simulate::ScaledSystem;
-use tether_core::{Model, Params, Preset};
+use tether_core::{AxialLatch, Model, Params, Preset};
 
 type M = NalgebraMat<f64>;
 type Ls = NalgebraLU<f64>;
@@ -271,7 +271,7 @@ fn initial_latches(rhs: &RefCell<Rhs<'_>>, t: f64, y: &[f64]) {
             lat.outofplane = true;
         }
         if g[6] <= 0.0 {
-            lat.axial = Some((t, y[0]));
+            lat.axial = Some(AxialLatch { since_s: t, length_m: y[0] });
         }
         if *lat == before {
             return;
@@ -329,7 +329,7 @@ fn run(model: &Model, method: Method, tol: (f64, f64)) -> Report {
             }
             Some(4) => r.sys.latches.inplane = true,
             Some(5) => r.sys.latches.outofplane = true,
-            Some(_) => r.sys.latches.axial = Some((t, y[0])),
+            Some(_) => r.sys.latches.axial = Some(AxialLatch { since_s: t, length_m: y[0] }),
         }
     }
     rep.end = t;
