@@ -29,7 +29,9 @@ trap 'rm -f "$report"' EXIT
     echo
     quick=()
     [[ " ${args[*]} " == *" --quick "* ]] && quick=(--quick)
-    target/peers-venv/bin/python benches/compare_peers.py "${quick[@]}"
+    echo "## Compiled peers (\`benches/compare_peers.py\`)"
+    echo
+    target/peers-venv/bin/python benches/compare_peers.py "${quick[@]}" | sed 's/^## /### /'
 } > "$report"
 cat "$report"
 if [ "$write" = 1 ]; then
