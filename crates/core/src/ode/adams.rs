@@ -46,7 +46,7 @@
 // (slot 0 unused) so that the code reads like the recurrences.
 #![allow(clippy::needless_range_loop)]
 
-use super::adaptive::{all_finite, MAX_NONFINITE_RETRIES};
+use super::adaptive::{all_finite, plan_attempt, MAX_NONFINITE_RETRIES};
 use super::{OdeError, OdeSystem, Stats, Stepper, StepperOptions};
 
 /// Highest order of the Adams family used (as in STEP and CVODE's Adams option).
@@ -316,32 +316,6 @@ impl Adams {
         } else {
             1e-6_f64.min(self.opts.h_max)
         }
-    }
-
-    /// Size of the next attempt and whether it is clipped to end at `t_stop`, or the
-    /// failure that ends the step (budget spent, step too small).
-    fn plan(&mut self, t_stop: f64, nonfinite_streak: u32) -> Result<(f64, bool), OdeError> {
-        if self.attempts >= self.opts.max_steps {
-            return Err(OdeError::TooManySteps {
-                t: self.t,
-                max_steps: self.opts.max_steps,
-            });
-        }
-        let h = self.h.min(self.opts.h_max);
-        if self.t + 1.01 * h >= t_stop {
-            self.attempts += 1;
-            return Ok((t_stop - self.t, true));
-        }
-        if h.is_nan() || h < self.opts.h_min || h <= 16.0 * f64::EPSILON * self.t.abs() {
-            let t = self.t;
-            return Err(if nonfinite_streak > 0 {
-                OdeError::NonFinite { t }
-            } else {
-                OdeError::StepSizeTooSmall { t, h }
-            });
-        }
-        self.attempts += 1;
-        Ok((h, false))
     }
 
     /// STEP's block 1: the step-size history and the coefficients for a step of size `h`.
@@ -653,7 +627,16 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Adams {
         }
         let (mut streak, mut fails) = (0u32, 0u32);
         loop {
-            let (h, last) = self.plan(t_stop, streak)?;
+            let at = plan_attempt(
+                self.h,
+                &mut self.attempts,
+                &self.opts,
+                0,
+                self.t,
+                t_stop,
+                streak,
+            )?;
+            let (h, last) = (at.h, at.last);
             let t_new = if last { t_stop } else { self.t + h };
             self.prepare(h);
             self.predict(h);

@@ -269,7 +269,8 @@ impl<S: OdeSystem + ?Sized, M: RkScheme<S>> Stepper<S> for Adaptive<M> {
         let mut streak = 0u32;
         loop {
             let at = plan_attempt(
-                &mut self.st,
+                self.st.h,
+                &mut self.st.attempts,
                 &self.opts,
                 self.step_grid,
                 self.t,
@@ -541,10 +542,11 @@ impl StepState {
 }
 
 /// Outcome of choosing the size of the next attempt.
-struct Attempt {
-    h: f64,
+pub(super) struct Attempt {
+    /// Size of the attempt.
+    pub(super) h: f64,
     /// Clipped to end exactly at `t_stop`.
-    last: bool,
+    pub(super) last: bool,
 }
 
 /// The largest 2^(k / grid) (k an integer) not above h > 0.
@@ -559,22 +561,26 @@ fn round_down_to_grid(h: f64, grid: u32) -> f64 {
     }
 }
 
-/// Chooses the next attempt's step size, or fails (too many steps / too small).
-fn plan_attempt(
-    st: &mut StepState,
+/// Chooses the next attempt's step size from the proposed `h` (at most `h_max`, rounded down
+/// to the 2^(k/grid) grid unless 0, clipped to end at `t_stop`), counting it in `attempts`, or
+/// fails (budget spent, step too small). Every stepper's retry loop uses it (the Runge–Kutta
+/// driver and Adams), so they share one budget and one too-small policy.
+pub(super) fn plan_attempt(
+    h_proposed: f64,
+    attempts: &mut u64,
     opts: &StepperOptions,
     grid: u32,
     t: f64,
     t_stop: f64,
     nonfinite_streak: u32,
 ) -> Result<Attempt, OdeError> {
-    if st.attempts >= opts.max_steps {
+    if *attempts >= opts.max_steps {
         return Err(OdeError::TooManySteps {
             t,
             max_steps: opts.max_steps,
         });
     }
-    let mut h = st.h.min(opts.h_max);
+    let mut h = h_proposed.min(opts.h_max);
     let last = t + 1.01 * h >= t_stop;
     if grid > 0 && !last && h > 0.0 {
         h = round_down_to_grid(h, grid);
@@ -588,6 +594,6 @@ fn plan_attempt(
             OdeError::StepSizeTooSmall { t, h }
         });
     }
-    st.attempts += 1;
+    *attempts += 1;
     Ok(Attempt { h, last })
 }
