@@ -46,6 +46,7 @@ fn bench_study(c: &mut Criterion) {
         })
         .collect();
     let meta = provenance(&s, 0);
+    let rows: Vec<&_> = rows.iter().collect();
     g.bench_function("parquet_100k", |b| {
         b.iter(|| {
             let batch = cases_batch(&s, &rows).expect("batch");

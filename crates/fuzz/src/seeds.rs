@@ -101,6 +101,7 @@ pub fn tiny_part() -> Vec<u8> {
             }
         })
         .collect();
-    let batch = cases_batch(&study, &rows).expect("the seed rows form a batch");
+    let batch =
+        cases_batch(&study, &rows.iter().collect::<Vec<_>>()).expect("the seed rows form a batch");
     parquet_bytes(&batch, &provenance(&study, 0)).expect("the seed batch encodes")
 }

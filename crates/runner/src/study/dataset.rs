@@ -198,7 +198,7 @@ fn fin(v: f64) -> Option<f64> {
 }
 
 /// The rows (in the order given) as one record batch.
-pub fn cases_batch(study: &Study, rows: &[CaseRow]) -> Result<RecordBatch> {
+pub fn cases_batch(study: &Study, rows: &[&CaseRow]) -> Result<RecordBatch> {
     let mut cols: Vec<ArrayRef> = vec![
         Arc::new(UInt64Array::from_iter_values(
             rows.iter().map(|r| r.case_id),
@@ -239,7 +239,7 @@ pub fn cases_batch(study: &Study, rows: &[CaseRow]) -> Result<RecordBatch> {
 }
 
 /// The column of one getter over the rows.
-fn output_array(get: Getter, rows: &[CaseRow]) -> ArrayRef {
+fn output_array(get: Getter, rows: &[&CaseRow]) -> ArrayRef {
     match get {
         Getter::Text(g) => {
             let mut b = StringBuilder::new();

@@ -17,7 +17,7 @@ pub fn run(dir: &Path, case: u64, trajectory: Option<&Path>) -> Result<()> {
     let (names, stored) = stored_row(dir, &study, case)?;
     // The row exactly as the study computed it (same trajectory recording, which counts evaluations).
     let res = run_case(&study, case, false);
-    let batch = dataset::cases_batch(&study, std::slice::from_ref(&res.row))?;
+    let batch = dataset::cases_batch(&study, &[&res.row])?;
     let new_names = column_names(&batch);
     let new = dataset::batch_rows(&batch)
         .into_iter()

@@ -60,10 +60,10 @@ fn held_batches<'h>(
     held: impl Iterator<Item = &'h Held>,
 ) -> Result<Vec<RecordBatch>> {
     let mut out = Vec::new();
-    let mut run: Vec<CaseRow> = Vec::new();
+    let mut run: Vec<&CaseRow> = Vec::new();
     for h in held {
         match h {
-            Held::Row(r) => run.push((**r).clone()),
+            Held::Row(r) => run.push(r),
             Held::Batch(b) => {
                 if !run.is_empty() {
                     out.push(dataset::cases_batch(study, &std::mem::take(&mut run))?);
@@ -376,7 +376,10 @@ sample_interval_s = 100
         let results: Vec<CaseResult> = (0..5).map(|i| run_case(&study, i, false)).collect();
         let meta = dataset::provenance(&study, 0);
         let rows: Vec<_> = results.iter().map(|r| r.row.clone()).collect();
-        let direct = dataset::parquet_bytes(&dataset::cases_batch(&study, &rows).unwrap(), &meta);
+        let direct = dataset::parquet_bytes(
+            &dataset::cases_batch(&study, &rows.iter().collect::<Vec<_>>()).unwrap(),
+            &meta,
+        );
         let trajs: Vec<(u64, tether_core::Trajectory)> = results
             .iter()
             .filter_map(|r| r.traj.clone().map(|t| (r.row.case_id, t)))
@@ -387,7 +390,7 @@ sample_interval_s = 100
 
         let one: Vec<RecordBatch> = rows
             .iter()
-            .map(|r| dataset::cases_batch(&study, std::slice::from_ref(r)).unwrap())
+            .map(|r| dataset::cases_batch(&study, &[r]).unwrap())
             .collect();
         let joined =
             arrow_select::concat::concat_batches(&dataset::cases_schema(&study), &one).unwrap();
