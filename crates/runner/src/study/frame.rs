@@ -107,6 +107,16 @@ impl Frame {
         }
     }
 
+    /// Appends one row (a cell per column, in column order), so a frame can grow as parts
+    /// arrive instead of being rebuilt.
+    pub fn push_row(&mut self, row: Vec<Cell>) {
+        debug_assert_eq!(row.len(), self.cols.len());
+        for (c, v) in self.cols.iter_mut().zip(row) {
+            c.push(v);
+        }
+        self.rows += 1;
+    }
+
     /// Number of rows.
     pub fn rows(&self) -> usize {
         self.rows

@@ -269,8 +269,8 @@ pub struct Boundaries<'a> {
     study: &'a Study,
     /// The next part whose boundary is to be evaluated.
     next: u64,
-    names: Vec<String>,
-    cols: Vec<Vec<Cell>>,
+    /// The rows of parts 0 … next − 1, grown part by part.
+    frame: Frame,
     stopped: Option<StopRecord>,
 }
 
@@ -283,12 +283,12 @@ impl<'a> Boundaries<'a> {
             .iter()
             .map(|f| f.name().clone())
             .collect();
+        let empty = vec![Vec::new(); names.len()];
         Some(Boundaries {
             layout,
             study,
             next: 0,
-            cols: vec![Vec::new(); names.len()],
-            names,
+            frame: Frame::from_columns(names, empty),
             stopped: None,
         })
     }
@@ -320,8 +320,7 @@ impl<'a> Boundaries<'a> {
         let Some(rule) = self.study.stop() else {
             return Ok(());
         };
-        let frame = Frame::from_columns(self.names.clone(), self.cols.clone());
-        if let Decision::Stop(reason) = decide(rule, &frame, self.study.design().as_str())? {
+        if let Decision::Stop(reason) = decide(rule, &self.frame, self.study.design().as_str())? {
             let last = self.next - 1;
             let rec = StopRecord {
                 format: FORMAT.into(),
@@ -365,9 +364,7 @@ impl<'a> Boundaries<'a> {
         let mut rows: Vec<Vec<Cell>> = batches.iter().flat_map(dataset::batch_rows).collect();
         rows.sort();
         for row in rows {
-            for (c, v) in self.cols.iter_mut().zip(row) {
-                c.push(v);
-            }
+            self.frame.push_row(row);
         }
         Ok(())
     }
