@@ -147,11 +147,15 @@ def study_run(spec, threads, out):
 
 
 def methods():
-    """The integration methods the binary accepts, read from its own error message for an
-    unknown one (so a new method is benchmarked without editing this file)."""
-    p = subprocess.run([TETHER, "simulate", "--set", "solver.method=?"], capture_output=True, text=True)
-    found = re.findall(r"`([a-z0-9_]+)`", p.stderr.split("one of", 1)[-1])
-    return found or ["dopri5", "dop853"]
+    """The integration methods the binary accepts: the `valid:` list of `solver.method` in
+    `tether config` (rendered from the parameter table), so a new method is benchmarked without
+    editing this file."""
+    lines = sh([TETHER, "config"]).splitlines()
+    for comment, key in zip(lines, lines[1:]):
+        if key.startswith("method =") and "valid:" in comment:
+            valid = comment.split("valid:", 1)[1].split("(source:", 1)[0]
+            return [m.strip() for m in re.split(r",| or ", valid) if m.strip()]
+    raise RuntimeError("tether config: no `valid:` list for solver.method")
 
 
 def tether_settings():
