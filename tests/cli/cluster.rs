@@ -8,18 +8,11 @@
 //! (The same scenarios on a real Slurm cluster: scripts/slurm/test.sh.) The helpers that start
 //! and inspect workers are shared with `stopping`.
 
-use std::path::{Path, PathBuf};
+pub(crate) use crate::{bin, run, run_ok, s, write_spec};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use tether_runner::study::dataset::list_parts;
-
-pub(crate) fn bin() -> PathBuf {
-    assert_cmd::cargo::cargo_bin("tether")
-}
-
-pub(crate) fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 /// 10 km retrievals, tens of ms each, 4 per part.
 const QUICK: &str = r#"
@@ -57,27 +50,6 @@ cases_per_part = 16
 [sample]
 "initial.alpha_rad" = { dist = "uniform", lo = -0.15, hi = -0.05 }
 "#;
-
-pub(crate) fn write_spec(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-pub(crate) fn run(args: &[&str]) -> std::process::Output {
-    Command::new(bin()).args(args).output().unwrap()
-}
-
-pub(crate) fn run_ok(args: &[&str]) -> String {
-    let o = run(args);
-    assert!(
-        o.status.success(),
-        "tether {args:?}: {}{}",
-        String::from_utf8_lossy(&o.stderr),
-        String::from_utf8_lossy(&o.stdout)
-    );
-    String::from_utf8_lossy(&o.stdout).to_string()
-}
 
 pub(crate) fn spawn(spec: &Path, out: &Path, threads: &str) -> Child {
     Command::new(bin())

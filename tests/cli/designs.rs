@@ -10,17 +10,8 @@
 //! Sobol' `scramblings = K` (the `scrambling` column, each scrambling a balanced Sobol' prefix);
 //! a resized Latin hypercube refused with the reason in plain words.
 
-use assert_cmd::Command;
 use std::path::{Path, PathBuf};
 use tether_runner::study::dataset::{read_cases, Cell};
-
-fn tether() -> Command {
-    Command::cargo_bin("tether").expect("tether binary")
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 /// Short cases (10 km, 3000 s time limit): a few ms each; `OPTION` is replaced per test.
 const SPEC: &str = r#"
@@ -209,21 +200,6 @@ file = "TABLE"
 const CSV: &str = "initial.alpha_rad,environment__density_scale,\"tether.modes\"\r\n\
 -0.1,1.0,2\r\n-0.05,0.9,3\r\n0.0,1.1,2\r\n0.05,0.8,1\r\n0.1,1.2,3\r\n-0.15,0.7,2\r\n0.12,1.05,1\r\n";
 
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-fn run_ok(args: &[&str]) {
-    let o = tether().args(args).output().unwrap();
-    assert!(
-        o.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-}
-
 /// Runs a spec into `one` on one thread and into `two` on two.
 fn run_on_one_and_two_threads(spec: &Path, one: &Path, two: &Path) {
     for (out, threads) in [(one, "1"), (two, "2")] {
@@ -382,6 +358,7 @@ fn self_contained_and_refused_when_the_table_changes(
     );
 }
 
+use crate::{run_ok, s, tether, write_spec as write};
 use sha2::Digest as _;
 
 #[test]

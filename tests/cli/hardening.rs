@@ -6,17 +6,10 @@
 //! naming the file and key and exit code 2 (bad input), or with a usable dataset. Also the
 //! peak RSS of a 10⁹-case study run by a shard of 1,000 cases against a 1,000-case study.
 
+use crate::{bin, s};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
-
-fn bin() -> PathBuf {
-    assert_cmd::cargo::cargo_bin("tether")
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 fn run_in(dir: &Path, args: &[&str]) -> Output {
     Command::new(bin())

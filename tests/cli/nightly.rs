@@ -7,22 +7,10 @@
 //!
 //! The baseline is `results/report/demo.toml` (240 fast cases), run once per test process.
 
-use assert_cmd::Command;
+use crate::{repo, s, tether};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 use tether_runner::study::dataset::{list_parts, read_file};
-
-fn tether() -> Command {
-    Command::cargo_bin("tether").expect("tether binary")
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 /// Runs tether; returns (exit code, stdout, stderr).
 fn run(args: &[&str]) -> (i32, String, String) {

@@ -2,12 +2,8 @@
 //! to completion, JSON and trajectories are well formed, a saved config round-trips, and bad
 //! input exits with code 2 and a message naming the key.
 
-use assert_cmd::Command;
+use crate::tether;
 use predicates::prelude::*;
-
-fn tether() -> Command {
-    Command::cargo_bin("tether").expect("tether binary")
-}
 
 #[test]
 fn paper_thrust_preset_completes() {

@@ -7,18 +7,10 @@
 //! The studies are tiny (10 km retrievals or short time limits) so the whole file runs in
 //! well under a minute on 2 cores.
 
-use assert_cmd::Command;
+use crate::{repo, run_ok, s, tether, write_spec};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use tether_runner::study::dataset::{list_parts, read_cases, read_file, Cell};
-
-fn tether() -> Command {
-    Command::cargo_bin("tether").expect("tether binary")
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
 
 /// Short cases (3000 s time limit): a few ms each.
 const TINY: &str = r#"
@@ -62,27 +54,6 @@ cases_per_part = 4
 "initial.alpha_rad" = { dist = "truncated_normal", mean = -0.1, std = 0.02, lo = -0.2, hi = 0.0 }
 "initial.beta_rad" = { dist = "truncated_normal", mean = 0.1, std = 0.02, lo = 0.0, hi = 0.2 }
 "#;
-
-fn write_spec(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-fn run_ok(args: &[&str]) -> String {
-    let out = tether().args(args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "tether {args:?}: {}\n{}",
-        String::from_utf8_lossy(&out.stderr),
-        String::from_utf8_lossy(&out.stdout)
-    );
-    String::from_utf8_lossy(&out.stdout).to_string()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 fn part_bytes(dir: &Path) -> Vec<(u64, Vec<u8>)> {
     list_parts(&dir.join("cases"))

@@ -4,13 +4,9 @@
 //! from the rows, bins that partition the rows, figures written, and bad expressions refused
 //! with exit code 2.
 
-use assert_cmd::Command;
+use crate::tether;
 use std::path::Path;
 use tether_runner::study::dataset::{read_cases, Cell};
-
-fn tether() -> Command {
-    Command::cargo_bin("tether").expect("tether binary")
-}
 
 /// Base values of paper-thrust: inplane −0.35 rad, outofplane 0.35 rad, so cell 0 is the
 /// baseline. Every case stops at the 3000 s time limit (outcome `timeout`).
