@@ -68,3 +68,16 @@ pub(crate) fn run_ok(args: &[&str]) -> String {
     );
     String::from_utf8_lossy(&o.stdout).to_string()
 }
+
+/// Runs `tether ARGS`, which must be refused with exit code 2 and a message containing
+/// `needle`; its standard error.
+pub(crate) fn run_refused(args: &[&str], needle: &str) -> String {
+    let o = run(args);
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(o.status.code(), Some(2), "tether {args:?}: {err}");
+    assert!(
+        err.contains(needle),
+        "tether {args:?}: expected {needle:?} in: {err}"
+    );
+    err
+}

@@ -8,6 +8,7 @@
 //! (The same scenarios on a real Slurm cluster: scripts/slurm/test.sh.) The helpers that start
 //! and inspect workers are shared with `stopping`.
 
+use crate::run_refused;
 pub(crate) use crate::{bin, run, run_ok, s, write_spec};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -513,13 +514,7 @@ fn incomplete_datasets_are_reported_and_shards_merge_to_the_one_process_bytes() 
         "0/9",
         "--quiet",
     ]);
-    let o = run(&["study", "merge", s(&merged), s(&c)]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        String::from_utf8_lossy(&o.stderr).contains("another study"),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    run_refused(&["study", "merge", s(&merged), s(&c)], "another study");
 }
 
 #[test]

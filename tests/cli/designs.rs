@@ -10,6 +10,7 @@
 //! Sobol' `scramblings = K` (the `scrambling` column, each scrambling a balanced Sobol' prefix);
 //! a resized Latin hypercube refused with the reason in plain words.
 
+use crate::{run_ok, run_refused, s, tether, write_spec as write};
 use std::path::{Path, PathBuf};
 use tether_runner::study::dataset::{read_cases, Cell};
 
@@ -338,8 +339,8 @@ fn self_contained_and_refused_when_the_table_changes(
     ]);
     // A changed table is another study, and the refusal says why.
     write(dir, "runs.csv", &CSV.replace("0.12,1.05,1", "0.12,1.06,1"));
-    let o = tether()
-        .args([
+    run_refused(
+        &[
             "study",
             "run",
             s(spec),
@@ -347,18 +348,11 @@ fn self_contained_and_refused_when_the_table_changes(
             s(one),
             "--resume",
             "--quiet",
-        ])
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        String::from_utf8_lossy(&o.stderr).contains("table file changed"),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
+        ],
+        "table file changed",
     );
 }
 
-use crate::{run_ok, s, tether, write_spec as write};
 use sha2::Digest as _;
 
 #[test]

@@ -7,7 +7,7 @@
 //! The studies are tiny (10 km retrievals or short time limits) so the whole file runs in
 //! well under a minute on 2 cores.
 
-use crate::{repo, run_ok, s, tether, write_spec};
+use crate::{repo, run_ok, run_refused, s, tether, write_spec};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use tether_runner::study::dataset::{list_parts, read_cases, read_file, Cell};
@@ -292,8 +292,8 @@ fn sigkill_then_resume(t: &Path, spec: &Path, want: &[Vec<Cell>]) {
     );
     // A changed spec is refused on resume.
     let changed = write_spec(t, "changed.toml", &SLOW.replace("seed = 11", "seed = 12"));
-    let o = tether()
-        .args([
+    run_refused(
+        &[
             "study",
             "run",
             s(&changed),
@@ -301,14 +301,8 @@ fn sigkill_then_resume(t: &Path, spec: &Path, want: &[Vec<Cell>]) {
             s(&killed),
             "--resume",
             "--quiet",
-        ])
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        String::from_utf8_lossy(&o.stderr).contains("different spec"),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
+        ],
+        "different spec",
     );
     run_ok(&[
         "study",
