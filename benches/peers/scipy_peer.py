@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """SciPy peer of `tether`: the same Banerjee-Kane retrieval model (docs/model.md,
-crates/core/src/model.rs) and the same driver logic (crates/core/src/simulate.rs), written the
+crates/core/src/model.rs) and the same driver logic (crates/core/src/simulate/driver.rs), written the
 way a researcher would write it with NumPy and `scipy.integrate.solve_ivp`.
 
 * Parameters come from `tether config --preset NAME` (TOML), so they cannot drift from the
@@ -458,7 +458,7 @@ class Model:
 
 
 # --------------------------------------------------------------------------------------------
-# Driver: events, latches and restarts as in simulate.rs
+# Driver: events, latches and restarts as in simulate/driver.rs
 # --------------------------------------------------------------------------------------------
 
 EVENTS = ["complete", "slack", "wrap_a", "wrap_b", "inplane", "outofplane", "axial"]

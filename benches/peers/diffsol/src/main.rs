@@ -87,7 +87,7 @@ impl<'a> Rhs<'a> {
         self.scratch = fp;
     }
 
-    /// tether's event functions (simulate.rs): each crosses from > 0 to ≤ 0 at its event. The
+    /// tether's event functions (simulate/events.rs): each crosses from > 0 to ≤ 0 at its event. The
     /// slack function is switched off after a first slack when the run goes on past it.
     fn events(&mut self, t: f64, y: &[f64], slack_on: bool, g: &mut [f64]) {
         self.eval(t, y);

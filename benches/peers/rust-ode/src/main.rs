@@ -53,7 +53,7 @@ impl<const D: usize> Seg<'_, D> {
         (out, dy)
     }
 
-    /// tether's seven event functions (simulate.rs `event_values`) at internal state y.
+    /// tether's seven event functions (simulate/events.rs `event_values`) at internal state y.
     fn events(&self, t: f64, y: &[f64; D]) -> [f64; 7] {
         let (out, _) = self.eval(t, y);
         let p = &self.model.params;
