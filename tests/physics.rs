@@ -3,7 +3,7 @@
 //! fixed–free bar with tip mass, the Jacobi integral of the orbiting frame, the quasi-steady
 //! in-plane angle of a slow retrieval, and convergence in ν and tolerance of the paper cases.
 
-use tether_core::ode::{AnyStepper, Stepper, StepperOptions, Tolerances};
+use tether_core::ode::{AnyStepper, Method, Stepper, StepperOptions, Tolerances};
 use tether_core::params::{GravityModel, InitialModes, Params};
 use tether_core::simulate::ScaledSystem;
 use tether_core::{simulate, Model, Outcome, RunOptions, Trajectory};
@@ -278,6 +278,38 @@ fn default_modes_and_tolerance_are_converged() {
             assert!((j_d / j_f - 1.0).abs() < 5e-3, "impulse {j_d} vs {j_f}");
         }
     }
+}
+
+/// Relative total-impulse error of `method` at `rtol` (atol = rtol/100) against DOP853 at
+/// rtol 1e-12 (the work-precision reference of docs/model.md §7).
+fn impulse_error(p: &Params, method: Method, rtol: f64) -> f64 {
+    let mut reference = p.clone();
+    reference.solver.method = Method::Dop853;
+    reference.solver.rtol = 1e-12;
+    reference.solver.atol = 1e-14;
+    let mut q = p.clone();
+    q.solver.method = method;
+    q.solver.rtol = rtol;
+    q.solver.atol = rtol / 100.0;
+    let (_, j_ref, o_ref) = headline(&reference);
+    let (_, j, o) = headline(&q);
+    assert_eq!(o, o_ref, "{method:?} at {rtol}");
+    (j / j_ref - 1.0).abs()
+}
+
+#[test]
+fn impulse_converges_through_fast_thrust_reversals() {
+    // On paper-thrust the out-of-plane demand sweeps from −5 N to +5 N in a few seconds at
+    // t ≈ 12,190 s (large reel rate), and on paper-fast the side thrusters saturate and
+    // reverse repeatedly. A step across such a sweep misses the notch in |F| (or straddles a
+    // clamp corner) and its error estimate does not see it. With the kinks located as events
+    // (docs/model.md §5) the impulse follows the tolerance; without them these errors were
+    // 2.2e-5 (dopri5, paper-thrust, rtol 1e-5) and 2.8e-4 (exprk43, paper-fast, rtol 1e-4),
+    // measured against the same reference.
+    let e = impulse_error(&Params::paper_thrust(), Method::Dopri5, 1e-5);
+    assert!(e < 1e-5, "dopri5 paper-thrust rtol 1e-5: impulse error {e:.1e}");
+    let e = impulse_error(&Params::paper_fast(), Method::ExpRk43, 1e-4);
+    assert!(e < 1e-4, "exprk43 paper-fast rtol 1e-4: impulse error {e:.1e}");
 }
 
 #[test]

@@ -56,6 +56,12 @@ pub struct Outputs {
     pub thrust_outofplane_n: f64,
     /// Tether-aligned thrust τ along b₃ [N].
     pub thrust_axial_n: f64,
+    /// The in-plane law's demand before the ±`thrusters.side_limit_n` clamp [N] (0 while the
+    /// thruster is off): where it crosses −limit, 0 and +limit, F₁ or |F₁| has a kink
+    /// (the events `InplaneDemandLow`, `…Zero`, `…High` of `simulate::Event`).
+    pub thrust_inplane_demand_n: f64,
+    /// The out-of-plane law's demand before the clamp [N] (0 while the thruster is off).
+    pub thrust_outofplane_demand_n: f64,
     /// Commanded length ℓ_c [m].
     pub commanded_length_m: f64,
     /// Drum force T_c/r [N] (negative reels in).
@@ -67,6 +73,19 @@ pub struct Outputs {
     pub brake_force_n: f64,
     /// Altitude of the satellite above the spherical Earth of radius `orbit.earth_radius_m` [m].
     pub satellite_altitude_m: f64,
+}
+
+/// The thrust laws' forces at one point [N] ([`Model::thrust_laws`]).
+#[derive(Debug, Clone, Copy)]
+struct ThrustLaws {
+    /// In-plane side force F₁.
+    f1: f64,
+    /// Out-of-plane side force F₂.
+    f2: f64,
+    /// Tether-aligned thrust τ.
+    tau: f64,
+    /// The side laws' demands before the clamp (F₁, F₂ unclamped).
+    demand: [f64; 2],
 }
 
 /// What an impulsive drum stop did to the state ([`Model::apply_drum_stop`]).
@@ -595,7 +614,8 @@ impl Model {
             self.modal_integrals::<N>(self.params.tether.length_m - c.l, c.l, c.u1, c.q, c.uq);
         let att = self.attitude(c.alpha, c.beta);
         let w = c.ad - self.omega;
-        let (f1, f2, tau) = self.thrust_laws(latches, &ints, att.cb, c.l, c.u1, c.ad, c.bd);
+        let thrust = self.thrust_laws(latches, &ints, att.cb, c.l, c.u1, c.ad, c.bd);
+        let ThrustLaws { f1, f2, tau, .. } = thrust;
         let angles = [c.alpha, c.beta, c.ad, c.bd];
         let (lc, drum_force) = self.torque_law(t, latches, c.l, c.u1, angles, tau);
         let loads = Loads {
@@ -616,6 +636,7 @@ impl Model {
         out.thrust_inplane_n = f1;
         out.thrust_outofplane_n = f2;
         out.thrust_axial_n = tau;
+        [out.thrust_inplane_demand_n, out.thrust_outofplane_demand_n] = thrust.demand;
         out.commanded_length_m = lc;
         out.drum_force_n = drum_force;
         out.distance_m = ints.y_l;
@@ -967,7 +988,8 @@ impl Model {
     }
 
     /// Controls, thrust laws (docs/model.md §4, Eqs. 30–35): the side forces F₁, F₂ of the
-    /// latched thrusters and the tether-aligned thrust τ.
+    /// latched thrusters (their demands clamped to ±`thrusters.side_limit_n`) and the
+    /// tether-aligned thrust τ.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn thrust_laws<const N: usize>(
@@ -979,7 +1001,7 @@ impl Model {
         u1: f64,
         ad: f64,
         bd: f64,
-    ) -> (f64, f64, f64) {
+    ) -> ThrustLaws {
         let p = &self.params;
         let m = p.satellite.mass_kg;
         let rho = p.tether.linear_density_kg_per_m;
@@ -992,22 +1014,27 @@ impl Model {
         } else {
             0.0
         };
-        let mut f1 = 0.0;
-        let mut f2 = 0.0;
+        let mut demand = [0.0; 2];
         if latches.inplane {
             let fa = 2.0 * (delta - th.zeta * om * 3f64.sqrt()) * ad;
-            f1 = (fa * i2 * cb / y_l).clamp(-th.side_limit_n, th.side_limit_n);
+            demand[0] = fa * i2 * cb / y_l;
         }
         if latches.outofplane {
             let fb = 2.0 * (delta - 2.0 * th.zeta * om) * bd;
-            f2 = (-fb * i2 / y_l).clamp(-th.side_limit_n, th.side_limit_n);
+            demand[1] = -fb * i2 / y_l;
         }
         let tau = if latches.axial.is_some() {
             th.axial_thrust_n
         } else {
             0.0
         };
-        (f1, f2, tau)
+        let [f1, f2] = demand.map(|d| d.clamp(-th.side_limit_n, th.side_limit_n));
+        ThrustLaws {
+            f1,
+            f2,
+            tau,
+            demand,
+        }
     }
 
     /// Controls, torque law (docs/model.md §4, Eqs. 28–29, and the terminal reel-in): the

@@ -254,6 +254,13 @@ impl<'m> Driver<'m> {
                 self.release_brake();
                 None
             }
+            // A kink of the right-hand side: only the restart below.
+            Event::InplaneDemandLow
+            | Event::InplaneDemandZero
+            | Event::InplaneDemandHigh
+            | Event::OutofplaneDemandLow
+            | Event::OutofplaneDemandZero
+            | Event::OutofplaneDemandHigh => None,
             Event::InplaneOn | Event::OutofplaneOn | Event::AxialOn => {
                 self.latch(e);
                 self.refresh();

@@ -33,10 +33,29 @@ pub enum Event {
     OutofplaneOn,
     /// Tether-aligned thruster latches on: g = control tension − threshold.
     AxialOn,
+    /// The in-plane law's demand d₁ (F₁ before its clamp) crosses −`thrusters.side_limit_n`:
+    /// g = d₁ + limit, either direction. This and the next two are the kinks of F₁ and of the
+    /// impulse rate |F₁| (the clamp's corners and the zero of |·|), which no step should
+    /// straddle: a step across one loses the integrator's order, and across a fast reversal
+    /// (d₁ sweeps from −limit to +limit in well under a step when the reel rate is large) it
+    /// misses the notch in |F₁| altogether. Each crosses once in a monotone sweep, so the
+    /// locator sees it at the probe points. The integrator restarts on it; nothing else
+    /// changes.
+    InplaneDemandLow,
+    /// d₁ crosses 0 (|F₁| has its kink there): g = d₁, either direction.
+    InplaneDemandZero,
+    /// d₁ crosses +limit: g = d₁ − limit, either direction.
+    InplaneDemandHigh,
+    /// As [`Event::InplaneDemandLow`] for the out-of-plane demand d₂.
+    OutofplaneDemandLow,
+    /// As [`Event::InplaneDemandZero`] for d₂.
+    OutofplaneDemandZero,
+    /// As [`Event::InplaneDemandHigh`] for d₂.
+    OutofplaneDemandHigh,
 }
 
 /// Number of [`Event`]s.
-pub(super) const N_EV: usize = 11;
+pub(super) const N_EV: usize = 17;
 
 /// The brake releases once the torque law pulls in at least this much harder than the tether
 /// pulls out [N]: the hysteresis that keeps a hold from chattering (after a release u̇₁ < 0, so
@@ -57,6 +76,12 @@ impl Event {
         Event::InplaneOn,
         Event::OutofplaneOn,
         Event::AxialOn,
+        Event::InplaneDemandLow,
+        Event::InplaneDemandZero,
+        Event::InplaneDemandHigh,
+        Event::OutofplaneDemandLow,
+        Event::OutofplaneDemandZero,
+        Event::OutofplaneDemandHigh,
     ];
 
     /// The event's slot in the event locator's values.
@@ -74,8 +99,22 @@ impl Event {
     pub const fn direction(self) -> Direction {
         match self {
             Event::TetherEnd => Direction::FallingOrLeavingZero,
+            e if e.is_thrust_kink() => Direction::Either,
             _ => Direction::Falling,
         }
+    }
+
+    /// A kink of a side thruster's force (the integrator only restarts there).
+    pub const fn is_thrust_kink(self) -> bool {
+        matches!(
+            self,
+            Event::InplaneDemandLow
+                | Event::InplaneDemandZero
+                | Event::InplaneDemandHigh
+                | Event::OutofplaneDemandLow
+                | Event::OutofplaneDemandZero
+                | Event::OutofplaneDemandHigh
+        )
     }
 
     /// The direction of every event, in index order.
@@ -173,11 +212,60 @@ pub(super) fn event_values(
             off
         },
     );
+    thrust_kink_values(th.side_limit_n, latches, out, g);
+}
+
+/// The kink functions of the side thrusters (demand + limit, demand, demand − limit; 1 while
+/// a thruster is off) into their slots of `g`.
+fn thrust_kink_values(limit: f64, latches: &Latches, out: &Outputs, g: &mut [f64]) {
+    let kinks = [
+        (latches.inplane, out.thrust_inplane_demand_n, Event::InplaneDemandLow),
+        (latches.outofplane, out.thrust_outofplane_demand_n, Event::OutofplaneDemandLow),
+    ];
+    for (on, demand, low) in kinks {
+        for (k, shift) in [limit, 0.0, -limit].into_iter().enumerate() {
+            g[low.index() + k] = if on { demand + shift } else { 1.0 };
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::params::Params;
+
+    /// The three kink functions of a latched side thruster are d + limit, d and d − limit
+    /// (zero at the clamp's corners and at |F|'s kink), and 1 while the thruster is off.
+    #[test]
+    fn thrust_kinks_are_the_clamp_corners_and_the_zero_of_the_demand() {
+        let model = Model::new(&Params::paper_thrust());
+        let lim = model.params.thrusters.side_limit_n;
+        let y = model.initial_state();
+        let out = Outputs {
+            thrust_inplane_demand_n: -0.25 * lim,
+            thrust_outofplane_demand_n: 3.0 * lim,
+            ..Outputs::default()
+        };
+        let mut g = [0.0; N_EV];
+        let on = Latches {
+            inplane: true,
+            outofplane: true,
+            ..Latches::default()
+        };
+        event_values(&model, &on, &y, &out, false, &mut g);
+        let kink = |e: Event| g[e.index()];
+        assert_eq!(kink(Event::InplaneDemandLow), 0.75 * lim);
+        assert_eq!(kink(Event::InplaneDemandZero), -0.25 * lim);
+        assert_eq!(kink(Event::InplaneDemandHigh), -1.25 * lim);
+        assert_eq!(kink(Event::OutofplaneDemandLow), 4.0 * lim);
+        assert_eq!(kink(Event::OutofplaneDemandZero), 3.0 * lim);
+        assert_eq!(kink(Event::OutofplaneDemandHigh), 2.0 * lim);
+        event_values(&model, &Latches::default(), &y, &out, false, &mut g);
+        for e in Event::ALL.into_iter().filter(|e| e.is_thrust_kink()) {
+            assert_eq!(g[e.index()], 1.0, "{e:?} while off");
+            assert_eq!(e.direction(), Direction::Either, "{e:?}");
+        }
+    }
 
     /// The locator's slot k holds `Event::ALL[k]`: the list, the discriminants and
     /// `from_index` agree, and every event is listed once.
