@@ -56,15 +56,28 @@ const CACHED_SIZES: usize = 8;
 /// Stage nodes.
 const C: [f64; 5] = [0.0, 0.5, 0.5, 1.0, 0.5];
 
+/// The fractions of a step at which the event locator (½) and the run's tracker (¼, ½, ¾)
+/// interpolate every step: their φ-functions are computed with the step's own
+/// ([`StepSets`]), so these interpolations cost products, not a new matrix function each.
+const DENSE_FRACTIONS: [f64; 3] = [0.25, 0.5, 0.75];
+
+/// A requested θ within this of a fraction in [`DENSE_FRACTIONS`] is served at that fraction:
+/// the dense output then moves by at most 10⁻¹⁰·h·|y'|, far below its own O(h⁴) error; the
+/// difference only comes from rounding in θ = (t − t₀)/h.
+const FRACTION_SNAP: f64 = 1e-10;
+
 /// Hochbruck–Ostermann exponential Runge–Kutta 4(3) under the shared [`Adaptive`] driver.
 ///
 /// Work per accepted step: 5 evaluations of `nonlinear` (4 per rejected retry; the first
 /// stage of the next step is evaluated when a step is accepted, so a driver's event check at
 /// the step end finds it in its cache), 7 products with the φ-functions of the active block of
-/// A, and one computation of the φ-functions at h/2 and h whenever h takes a value not among
-/// the last eight (the driver keeps h on the grid 2^(k/4) s). `Stats::rhs_evals` counts
+/// A, and, whenever h takes a value not among the last eight (the driver keeps h on the grid
+/// 2^(k/4) s), one computation of the φ-functions at h/4 with three combinations for h/2,
+/// 3h/4 and h ([`StepSets`]). `Stats::rhs_evals` counts
 /// `nonlinear` calls. Controller: safety 0.9, ratio in [0.2, 5], exponent 1/4.
-/// Each `interpolate` computes the φ-functions at θh (about 40 small matrix products).
+/// An `interpolate` at ¼, ½ or ¾ of a step (the event locator's and the tracker's points)
+/// uses the step's sets; elsewhere (root finding) it computes them at θh (about 40 small
+/// matrix products).
 pub type ExpRk43 = Adaptive<ExpRk43Scheme>;
 
 /// The stages, error estimate and dense output of [`ExpRk43`].
@@ -78,12 +91,11 @@ pub struct ExpRk43Scheme {
     /// from N as `da · y`.
     da: Vec<f64>,
     block: PhiBlock,
-    /// ψ at h/2 and h for the current step size.
-    half: PhiSet,
-    full: PhiSet,
-    /// Earlier (ψ(h/2), ψ(h)) pairs, reused when the step size returns to one of them (the
-    /// driver keeps h on a geometric grid for this method).
-    cache: [(PhiSet, PhiSet); CACHED_SIZES],
+    /// ψ at h/4, h/2, 3h/4 and h for the current step size.
+    sets: StepSets,
+    /// Earlier step sizes' sets, reused when the step size returns to one of them (the driver
+    /// keeps h on a geometric grid for this method).
+    cache: [StepSets; CACHED_SIZES],
     cache_next: usize,
     /// Columns of `da` that can be non-zero.
     fd_cols: Vec<usize>,
@@ -103,6 +115,56 @@ pub struct ExpRk43Scheme {
     interp: RefCell<(PhiBlock, PhiSet)>,
 }
 
+/// ψ at the quarters of one step size h: the stages use h/2 and h, the dense output at the
+/// [`DENSE_FRACTIONS`] all four. One matrix function (at h/4) and three combinations.
+#[derive(Clone, Debug)]
+struct StepSets {
+    quarter: PhiSet,
+    half: PhiSet,
+    three_quarters: PhiSet,
+    full: PhiSet,
+}
+
+impl StepSets {
+    fn new(dim: usize) -> Self {
+        StepSets {
+            quarter: PhiSet::new(dim),
+            half: PhiSet::new(dim),
+            three_quarters: PhiSet::new(dim),
+            full: PhiSet::new(dim),
+        }
+    }
+
+    /// The sets for step size `h`: ψ(h/4) by the series, ψ(h/2) and ψ(h) by doubling,
+    /// ψ(3h/4) = ψ(h/2 + h/4) by the addition formula.
+    fn compute(&mut self, block: &mut PhiBlock, h: f64) {
+        block.compute(0.25 * h, &mut self.quarter);
+        block.double_from(&self.quarter, &mut self.half);
+        block.double_from(&self.half, &mut self.full);
+        block.add_from(&self.half, &self.quarter, &mut self.three_quarters);
+    }
+
+    /// Forgets the step size (after A changed).
+    fn clear(&mut self) {
+        for s in [
+            &mut self.quarter,
+            &mut self.half,
+            &mut self.three_quarters,
+            &mut self.full,
+        ] {
+            s.tau = f64::NAN;
+        }
+    }
+
+    /// The set at fraction θ of the step, if θ is one of the quarters.
+    fn at_fraction(&self, theta: f64) -> Option<&PhiSet> {
+        let k = DENSE_FRACTIONS
+            .iter()
+            .position(|f| (theta - f).abs() <= FRACTION_SNAP)?;
+        Some([&self.quarter, &self.half, &self.three_quarters][k])
+    }
+}
+
 impl SchemeInfo for ExpRk43Scheme {
     /// Intended for small dense A (dim <= ~50).
     fn new(dim: usize) -> Self {
@@ -112,9 +174,8 @@ impl SchemeInfo for ExpRk43Scheme {
             a: vec![0.0; dim * dim],
             da: vec![0.0; dim * dim],
             block: PhiBlock::new(dim),
-            half: PhiSet::new(dim),
-            full: PhiSet::new(dim),
-            cache: std::array::from_fn(|_| (PhiSet::new(dim), PhiSet::new(dim))),
+            sets: StepSets::new(dim),
+            cache: std::array::from_fn(|_| StepSets::new(dim)),
             cache_next: 0,
             fd_cols: Vec::with_capacity(dim),
             n1: v(),
@@ -199,32 +260,31 @@ impl ExpRk43Scheme {
         self.block.set(&self.a);
     }
 
-    /// ψ at h/2 and h, unless already there.
+    /// The sets for step size h, unless already there.
     fn prepare(&mut self, h: f64, stats: &mut Stats) {
-        if self.full.tau == h {
+        if self.sets.full.tau == h {
             return;
         }
-        // Keep the current pair, then take a cached one for h or compute it.
-        let slot = &mut self.cache[self.cache_next];
-        std::mem::swap(&mut slot.0, &mut self.half);
-        std::mem::swap(&mut slot.1, &mut self.full);
+        // Keep the current sets, then take cached ones for h or compute them.
+        std::mem::swap(&mut self.cache[self.cache_next], &mut self.sets);
         self.cache_next = (self.cache_next + 1) % CACHED_SIZES;
-        if let Some(k) = self.cache.iter().position(|c| c.1.tau == h) {
-            let slot = &mut self.cache[k];
-            std::mem::swap(&mut slot.0, &mut self.half);
-            std::mem::swap(&mut slot.1, &mut self.full);
+        if let Some(k) = self.cache.iter().position(|c| c.full.tau == h) {
+            std::mem::swap(&mut self.cache[k], &mut self.sets);
             return;
         }
         stats.matrix_functions += 1;
-        self.block.compute(0.5 * h, &mut self.half);
-        self.block.double_from(&self.half, &mut self.full);
+        self.sets.compute(&mut self.block, h);
     }
 
     /// u = y + ψ₁(τ) F + Σ ψₖ(τ) wₖ over the given sets.
     fn combine(&mut self, y: &[f64], terms: &[(bool, [bool; 3])]) {
         self.u.copy_from_slice(y);
         for &(use_full, on) in terms {
-            let ps = if use_full { &self.full } else { &self.half };
+            let ps = if use_full {
+                &self.sets.full
+            } else {
+                &self.sets.half
+            };
             let w = [
                 on[0].then_some(&self.w[0][..]),
                 on[1].then_some(&self.w[1][..]),
@@ -281,7 +341,7 @@ impl ExpRk43Scheme {
             self.w[2][i] = -e / h2;
         }
         self.block.apply_add(
-            &self.full,
+            &self.sets.full,
             [None, Some(&self.w[1]), Some(&self.w[2])],
             &mut self.u,
         );
@@ -300,7 +360,7 @@ impl ExpRk43Scheme {
         }
         y_new.copy_from_slice(y);
         self.block.apply_add(
-            &self.full,
+            &self.sets.full,
             [Some(&self.w[0]), Some(&self.w[1]), Some(&self.w[2])],
             y_new,
         );
@@ -311,7 +371,7 @@ impl ExpRk43Scheme {
         }
         self.err.fill(0.0);
         self.block.apply_add(
-            &self.full,
+            &self.sets.full,
             [None, Some(&self.w[1]), Some(&self.w[2])],
             &mut self.err,
         );
@@ -323,11 +383,9 @@ impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
     fn start(&mut self, sys: &mut S, t: f64, y: &[f64], stats: &mut Stats) -> bool {
         sys.linear_part(&mut self.a);
         let a_finite = self.block.set(&self.a);
-        self.full.tau = f64::NAN;
-        self.half.tau = f64::NAN;
+        self.sets.clear();
         for c in &mut self.cache {
-            c.0.tau = f64::NAN;
-            c.1.tau = f64::NAN;
+            c.clear();
         }
         self.da.fill(0.0);
         self.fd_cols.clear();
@@ -398,8 +456,18 @@ impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
         }
         let mut guard = self.interp.borrow_mut();
         let (block, ps) = &mut *guard;
-        block.compute(theta * self.dense_h, ps);
-        block.apply_add(ps, [Some(d1), Some(d2), Some(d3)], out);
+        let d = [Some(&d1[..]), Some(&d2[..]), Some(&d3[..])];
+        // The stepper's sets are those of the last attempted h, which is the accepted step's.
+        let kept = (self.sets.full.tau == self.dense_h)
+            .then(|| self.sets.at_fraction(theta))
+            .flatten();
+        match kept {
+            Some(set) => block.apply_add(set, d, out),
+            None => {
+                block.compute(theta * self.dense_h, ps);
+                block.apply_add(ps, d, out);
+            }
+        }
     }
 }
 
@@ -525,6 +593,15 @@ mod tests {
                 let sd = t - a;
                 let ex = [y0[0] / (1.0 + y0[0] * sd), y0[1] * (-sd).exp()];
                 worst = worst.max((y[0] - ex[0]).abs()).max((y[1] - ex[1]).abs());
+                // The quarters come from the step's kept sets; just off a quarter (beyond
+                // FRACTION_SNAP) the φ-functions are computed afresh: the two must agree to
+                // the slope times the offset.
+                let off = a + (q + 3.0 * FRACTION_SNAP) * (b - a);
+                let mut y_off = [0.0; 2];
+                Stepper::<NonlinearSplit>::interpolate(&st, off, &mut y_off);
+                for i in 0..2 {
+                    assert!((y_off[i] - y[i]).abs() < 1e-9, "θ = {q}: {y_off:?} vs {y:?}");
+                }
             }
         }
         // Order 3: local error O(h^4) against the step's O(h^5); measured 1.1e-6 at tol 1e-8

@@ -206,6 +206,29 @@ impl PhiBlock {
         self.tail_rows(out);
     }
 
+    /// ψ at a.τ + b.τ from the sets at a.τ and b.τ (the addition formula, of which doubling is
+    /// the case a = b): e(a + b) = e(b) e(a), ψₖ(a + b) = e(b) ψₖ(a) + Σⱼ₌₀..ₖ₋₁
+    /// a.τᵏ⁻¹⁻ʲ/(k − 1 − j)! ψⱼ₊₁(b).
+    pub fn add_from(&mut self, a: &PhiSet, b: &PhiSet, out: &mut PhiSet) {
+        let m = self.active.len();
+        let mm = m * m;
+        let ta = a.tau;
+        let poly = [1.0, ta, 0.5 * ta * ta, ta * ta * ta / 6.0];
+        for k in 0..4 {
+            matmul(m, &b.e, &a.p[k], &mut self.t1);
+            for j in 0..=k {
+                let c = poly[k - j];
+                for i in 0..mm {
+                    self.t1[i] += c * b.p[j][i];
+                }
+            }
+            out.p[k][..mm].copy_from_slice(&self.t1[..mm]);
+        }
+        matmul(m, &b.e, &a.e, &mut out.e);
+        out.tau = a.tau + b.tau;
+        self.tail_rows(out);
+    }
+
     /// Number of doublings s so that ‖τA‖₁ / 2ˢ ≤ 1/2.
     fn squarings(&self, tau: f64) -> u32 {
         let x = tau.abs() * self.norm1;
@@ -424,6 +447,39 @@ mod tests {
         for k in 0..3 {
             for i in 0..4 {
                 assert!((full.p[k][i] - ps.p[k][i]).abs() <= 1e-12 * (1.0 + ps.p[k][i].abs()));
+            }
+        }
+    }
+
+    #[test]
+    fn addition_formula_matches_the_series_and_the_tail() {
+        // A damped oscillator core (as the tether's modal pair) with one tail row: ψ(τ₁ + τ₂)
+        // from ψ(τ₁) and ψ(τ₂) must equal the directly computed ψ(τ₁ + τ₂) in every ψₖ, k =
+        // 1..4, the exponential and the tail rows, for unequal parts (doubling is the equal
+        // case) in either order.
+        let w: f64 = 0.267;
+        let a = [0.0, 1.0, 0.0, -w * w, -0.096, 0.0, 0.3, 0.7, 0.0];
+        let mut b = PhiBlock::new(3);
+        b.set(&a);
+        let (t1, t2) = (47.5, 23.75);
+        let [mut p1, mut p2, mut direct, mut added] = std::array::from_fn(|_| PhiSet::new(3));
+        b.compute(t1, &mut p1);
+        b.compute(t2, &mut p2);
+        b.compute(t1 + t2, &mut direct);
+        for (x, y) in [(&p1, &p2), (&p2, &p1)] {
+            b.add_from(x, y, &mut added);
+            assert_eq!(added.tau, t1 + t2);
+            let close = |u: &[f64], v: &[f64]| {
+                u.iter()
+                    .zip(v)
+                    .all(|(u, v)| (u - v).abs() <= 1e-11 * (1.0 + v.abs()))
+            };
+            assert!(close(&added.e[..4], &direct.e[..4]), "e");
+            for k in 0..4 {
+                assert!(close(&added.p[k][..4], &direct.p[k][..4]), "psi {}", k + 1);
+            }
+            for k in 0..3 {
+                assert!(close(&added.tail[k][..2], &direct.tail[k][..2]), "tail {k}");
             }
         }
     }
