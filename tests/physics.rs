@@ -487,6 +487,19 @@ fn satellite_altitude_is_exact_for_any_angle() {
     y[ia] = 0.0;
     y[ib] = std::f64::consts::FRAC_PI_3;
     assert!((model.satellite_altitude_m(&y) - expect).abs() < 1e-6);
+    // The right-hand side's own altitude output (table trigonometry, its y(L)) is the same
+    // function of the state, to rounding.
+    let mut dy = vec![0.0; y.len()];
+    let mut out = tether_core::Outputs::default();
+    for (a, b, q1) in [(0.3, -0.2, 0.0), (-1.1, 0.7, 4.0), (2.9, 1.4, -3.0)] {
+        y[ia] = a;
+        y[ib] = b;
+        y[model.layout().modal(0)] = q1;
+        let latches = tether_core::Latches::default();
+        model.evaluate(0.0, &y, &latches, &mut dy, &mut out, None);
+        let h = model.satellite_altitude_m(&y);
+        assert!((out.satellite_altitude_m - h).abs() < 1e-7, "{} vs {h}", out.satellite_altitude_m);
+    }
 }
 
 /// The event time of `p` at the default tolerance against a 10⁴× tighter one.

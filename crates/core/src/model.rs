@@ -363,10 +363,16 @@ impl Model {
     /// −R **a₃** + y(L) **b₃** from the Earth's centre and **a₃**·**b₃** = cos α cos β, so
     /// |**R**ₛ| = √(R² − 2R y(L) cos α cos β + y(L)²); minus the (spherical) Earth radius.
     pub fn satellite_altitude_m(&self, y: &[f64]) -> f64 {
-        let d = self.satellite_distance_m(y);
         let c = y[self.i_alpha()].cos() * y[self.i_beta()].cos();
+        self.altitude_at(self.satellite_distance_m(y), c)
+    }
+
+    /// [`Model::satellite_altitude_m`] from the distance y(L) [m] and cos α cos β (the
+    /// right-hand side passes its own, from the trigonometric table).
+    #[inline(always)]
+    fn altitude_at(&self, d: f64, cos_alpha_cos_beta: f64) -> f64 {
         let r = self.radius;
-        (r * r - 2.0 * r * d * c + d * d).sqrt() - self.params.orbit.earth_radius_m
+        (r * r - 2.0 * r * d * cos_alpha_cos_beta + d * d).sqrt() - self.params.orbit.earth_radius_m
     }
 
     /// Kinetic energy of the axial motion ½ uᵀ M u of u = (u₁, q̇) [J] (the mass matrix is
@@ -641,7 +647,7 @@ impl Model {
         out.drum_force_n = drum_force;
         out.distance_m = ints.y_l;
         out.brake_force_n = brake_force;
-        out.satellite_altitude_m = self.satellite_altitude_m(y);
+        out.satellite_altitude_m = self.altitude_at(ints.y_l, att.cc);
         if let Some(gf) = gen_forces {
             gf[..N + 1].copy_from_slice(&rhs[..N + 1]);
         }
