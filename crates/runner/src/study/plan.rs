@@ -202,6 +202,25 @@ fn precision(s: &Study, p: Option<&Pilot>, out: &mut String) -> Result<()> {
     Ok(())
 }
 
+/// A stopping rule in words: its targets, where it is consulted and the most it runs.
+fn stop_words(s: &Study, rule: &super::stop::StopRule) -> String {
+    let targets: Vec<String> = rule
+        .targets
+        .iter()
+        .map(|t| format!("{} half-width <= {}", t.text, num(t.half_width)))
+        .collect();
+    let when = match s.design() {
+        Design::Sobol => "at part boundaries whose case count is a power of two".to_string(),
+        _ => format!("after every part ({} cases)", s.cases_per_part()),
+    };
+    format!(
+        "stop: once {} at {} % confidence, checked {when}; at most the {} planned cases",
+        targets.join(" and "),
+        num((100.0 * rule.confidence * 1e6).round() / 1e6),
+        s.total()
+    )
+}
+
 /// The whole `check` report.
 pub fn report(s: &Study, origin: &str, pilot_cases: u64) -> Result<String> {
     let mut o = String::new();
@@ -244,6 +263,9 @@ pub fn report(s: &Study, origin: &str, pilot_cases: u64) -> Result<String> {
             t.sha256.as_deref().unwrap_or("-")
         );
     }
+    if let Some(rule) = s.stop() {
+        let _ = writeln!(o, "  {}", stop_words(s, rule));
+    }
     let cols: Vec<&str> = s.inputs().iter().map(|c| c.column.as_str()).collect();
     let _ = writeln!(o, "  input columns: {}", cols.join(", "));
     let p = pilot(s, pilot_cases);
@@ -281,6 +303,31 @@ mod tests {
             tail: Tail::Inside,
         })
         .contains("median 1.000"));
+    }
+
+    #[test]
+    fn a_stop_rule_is_stated_with_its_targets_and_budget() {
+        let spec = "[study]\nseed = 1\ncases = 96\ncases_per_part = 4\nstop = { \"P(not completed)\" = { half_width = 0.05 }, \"mean(total_impulse_n_s)\" = { half_width = 500.0 }, confidence = 0.9 }\n[sample]\n\"initial.alpha_rad\" = { dist = \"uniform\", lo = -0.2, hi = 0.0 }\n";
+        let s = Study::from_text(spec, "t.toml", None, "t").unwrap();
+        let r = report(&s, "t.toml", 0).unwrap();
+        let line = r.lines().find(|l| l.trim_start().starts_with("stop:"));
+        let line = line.unwrap_or_else(|| panic!("no stop line in {r}"));
+        for part in [
+            "P(not completed) half-width <= 0.05",
+            "mean(total_impulse_n_s) half-width <= 500",
+            "at 90 % confidence",
+            "after every part (4 cases)",
+            "at most the 96 planned cases",
+        ] {
+            assert!(line.contains(part), "{part:?} not in {line:?}");
+        }
+        // Without a rule there is no such line.
+        let plain = spec.replace(
+            "stop = { \"P(not completed)\" = { half_width = 0.05 }, \"mean(total_impulse_n_s)\" = { half_width = 500.0 }, confidence = 0.9 }\n",
+            "",
+        );
+        let s = Study::from_text(&plain, "t.toml", None, "t").unwrap();
+        assert!(!report(&s, "t.toml", 0).unwrap().contains("stop:"));
     }
 
     #[test]
