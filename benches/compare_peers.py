@@ -15,7 +15,8 @@ setting by setting in one run; the table gives time per retrieval (best of --rep
 JIT and set-up excluded), steps, RHS evaluations (every model evaluation: stages, Jacobian
 columns, event functions) and the relative errors of retrieval/slack time and total impulse.
 The summary takes each implementation at its cheapest setting (fewest RHS evaluations) whose
-errors are all within 1e-4, and gives the ratios to tether's cheapest such setting.
+errors are all within 1e-4, and gives the ratios to tether's fastest such setting (over its
+dopri5, dop853 and exprk43 rows).
 
 Counts are the primary result; wall times are indicative unless the machine is idle (the load
 average is printed). Run with the peer environment's Python (benches/peers/setup.sh makes it):
@@ -84,6 +85,7 @@ class Peers:
         self.params = {}
         self.impls["tether dopri5"] = lambda p, rt, n: self._own(p, "dopri5", rt, n)
         self.impls["tether dop853"] = lambda p, rt, n: self._own(p, "dop853", rt, n)
+        self.impls["tether exprk43"] = lambda p, rt, n: self._own(p, "exprk43", rt, n)
         if "diffsol" not in skip:
             for m in ["bdf", "esdirk34", "tr_bdf2"]:
                 self.impls[f"diffsol {m}"] = lambda p, rt, n, m=m: jrun(
@@ -157,14 +159,14 @@ def cheapest(rows):
 
 def summary(P, results, impls):
     P(f"## Equal accuracy (each at its cheapest setting within {TOL:g} in retrieval/slack time and impulse)\n")
-    P("Cells: time per retrieval, RHS evaluations (rtol); ratio = peer / tether's cheapest setting "
+    P("Cells: time per retrieval, RHS evaluations (rtol); ratio = peer / tether's fastest setting within the tolerance "
       "(wall time; RHS evaluations).\n")
     P("| preset | implementation | setting | time per retrieval | RHS evals | time ratio | RHS ratio |")
     P("|---|---|---|---|---|---|---|")
     for preset, rows in results:
         best = cheapest(rows)
-        tether = [best[k] for k in ("tether dopri5", "tether dop853") if k in best]
-        t = min(tether, key=lambda r: r["rhs_evals"]) if tether else None
+        tether = [best[k] for k in ("tether dopri5", "tether dop853", "tether exprk43") if k in best]
+        t = min(tether, key=lambda r: r["wall_s"]) if tether else None
         for name in impls:
             b = best.get(name)
             if b is None:
