@@ -293,10 +293,13 @@ def main():
     per_case = st.get("study/batch64", math.nan) / 64
     parquet = st.get("study/parquet_100k", math.nan)
     orch = (t1 - 1000 * per_case) / t1
+    share = (f"is **{orch * 100:.2f} %**" if orch >= 0 else
+             f"is below this comparison's resolution (the two timings, taken minutes apart, "
+             f"differ by {-orch * 100:.1f} % the other way)")
     P(f"Orchestration and Parquet share of the 1-thread study: one case through `run_case` "
       f"{per_case * 1e3:.2f} ms (criterion `study/batch64` / 64), so 1000 cases compute for "
       f"{1000 * per_case:.2f} s of the {t1:.2f} s wall: everything else (thread pool, progress, "
-      f"Parquet, manifest) is **{orch * 100:.2f} %**. The Parquet writer alone takes "
+      f"Parquet, manifest) {share}. The Parquet writer alone takes "
       f"{parquet * 1e3:.0f} ms per 100 000 rows (`study/parquet_100k`), i.e. "
       f"**{parquet / 100 / t1 * 100:.3f} %** of this study's wall time.\n")
 

@@ -185,7 +185,7 @@ def main():
     ap.add_argument("--skip", action="append", default=[], choices=["numbalsoda", "cvode", "diffsol"])
     a = ap.parse_args()
     presets = PRESETS[:1] if a.quick else PRESETS
-    rtols = [1e-6, 1e-7] if a.quick else [1e-5, 1e-6, 1e-7, 1e-8]
+    rtols = [1e-6, 1e-7] if a.quick else [1e-4, 1e-5, 1e-6, 1e-7, 1e-8]
     reps = 1 if a.quick else a.reps
     for path in [TETHER, OWN] + ([] if "diffsol" in a.skip else [DIFFSOL]):
         if not os.path.exists(path):
