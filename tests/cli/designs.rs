@@ -420,6 +420,54 @@ fn parquet_table_rows_are_the_tables_values() {
     }
 }
 
+/// `CSV` with a run-id column in front and a quoted note (with a comma) at the end.
+fn csv_with_bookkeeping() -> String {
+    CSV.lines()
+        .enumerate()
+        .map(|(i, l)| match i {
+            0 => format!("run_id,{l},note\r\n"),
+            _ => format!("r{i},{l},\"see log, page {i}\"\r\n"),
+        })
+        .collect()
+}
+
+#[test]
+fn a_tables_bookkeeping_columns_are_skipped_by_ignore_and_refused_without_it() {
+    let t = tempfile::tempdir().unwrap();
+    write(t.path(), "runs.csv", CSV);
+    write(t.path(), "ids.csv", &csv_with_bookkeeping());
+    let plain = write(t.path(), "plain.toml", &TABLE_SPEC.replace("TABLE", "runs.csv"));
+    let spec = |name: &str, ignore: &str| {
+        let text = TABLE_SPEC.replace("TABLE", "ids.csv") + ignore;
+        write(t.path(), name, &text)
+    };
+    // Without `ignore` the id column is an unknown key, and the message says what to do.
+    let bare = spec("bare.toml", "");
+    let err = run_refused(&["study", "check", s(&bare), "--pilot", "0"], "column `run_id`");
+    assert!(err.contains("ids.csv") && err.contains("ignore = [\"run_id\"]"), "{err}");
+    // A name that is not a column is refused, naming it and the header.
+    let typo = spec("typo.toml", "ignore = [\"run_id\", \"notes\"]\n");
+    let out = t.path().join("typo");
+    let err = run_refused(&["study", "run", s(&typo), "--out", s(&out)], "`notes`");
+    assert!(err.contains("not a column") && err.contains("`note`"), "{err}");
+    assert!(!out.exists(), "nothing written");
+    // With both named, the cases are the plain table's, input for input and result for result.
+    let ids = spec("ids.toml", "ignore = [\"run_id\", \"note\"]\n");
+    let (a, b) = (t.path().join("a"), t.path().join("b"));
+    for (sp, out) in [(&plain, &a), (&ids, &b)] {
+        run_ok(&["study", "run", s(sp), "--out", s(out), "--quiet"]);
+    }
+    assert_eq!(table_rows(&a), table_rows(&b));
+    let impulses = |out: &Path| {
+        let (names, rows) = read_cases(out).unwrap();
+        let k = names.iter().position(|n| n == "total_impulse_n_s").unwrap();
+        rows.into_iter().map(|r| r[k].clone()).collect::<Vec<_>>()
+    };
+    assert_eq!(impulses(&a), impulses(&b));
+    let canonical = std::fs::read_to_string(b.join("study.toml")).unwrap();
+    assert!(!canonical.contains("run_id"), "{canonical}");
+}
+
 #[test]
 fn bad_tables_are_refused_naming_file_row_column_and_value() {
     let header = "initial.alpha_rad,environment.density_scale\n";

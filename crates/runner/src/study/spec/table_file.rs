@@ -31,6 +31,10 @@ pub struct RawTable {
     /// CSV or Parquet file of input values, relative to the spec file (the form users write).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub file: Option<String>,
+    /// Columns of `file` that are not inputs (a run id, a note), skipped by name. The
+    /// canonical spec does not carry them (its columns are the inputs only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ignore: Option<Vec<String>>,
     /// The file the values were read from, as given (canonical form; provenance only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub source: Option<String>,
@@ -63,6 +67,7 @@ impl TableInput {
     pub fn to_raw(&self) -> RawTable {
         RawTable {
             file: None,
+            ignore: None,
             source: self.source.clone(),
             source_sha256: self.sha256.clone(),
             columns: Some(self.keys.clone()),
@@ -99,6 +104,8 @@ struct Grid {
     cells: Vec<Vec<RawCell>>,
     /// Line of the file where data row 0 starts (CSV), for messages.
     first_line: Option<usize>,
+    /// Read from a user's file (so `ignore` can name a column that is not an input).
+    from_file: bool,
 }
 
 impl Grid {
@@ -125,7 +132,18 @@ pub fn load(
     dir: Option<&Path>,
 ) -> anyhow::Result<TableInput> {
     let grid = match (&raw.file, &raw.columns, &raw.rows) {
-        (Some(f), None, None) => read_file(f, origin, dir)?,
+        (Some(f), None, None) => {
+            let mut grid = read_file(f, origin, dir)?;
+            drop_ignored(&mut grid, raw.ignore.as_deref().unwrap_or_default())?;
+            grid
+        }
+        (None, Some(_), Some(_)) if raw.ignore.is_some() => {
+            return Err(bad(
+                origin,
+                "table.ignore",
+                "expected `ignore` only with `file` (an inline table lists its inputs alone)",
+            ))
+        }
         (None, Some(c), Some(r)) => Grid {
             name: format!("{origin} [table]"),
             source: raw.source.clone(),
@@ -136,6 +154,7 @@ pub fn load(
                 .map(|row| row.iter().cloned().map(RawCell::Value).collect())
                 .collect(),
             first_line: None,
+            from_file: false,
         },
         _ => {
             return Err(bad(
@@ -201,7 +220,32 @@ fn read_file(file: &str, origin: &str, dir: Option<&Path>) -> anyhow::Result<Gri
         header,
         cells,
         first_line,
+        from_file: true,
     })
+}
+
+/// Removes the columns named in `ignore` from the grid; a name that is not a column is refused
+/// (a misspelt name would otherwise leave the column in and fail further on, or hide nothing).
+fn drop_ignored(grid: &mut Grid, ignore: &[String]) -> anyhow::Result<()> {
+    for name in ignore {
+        let Some(k) = grid.header.iter().position(|h| h == name) else {
+            return Err(crate::InputError(format!(
+                "{}: `table.ignore` names `{name}`, which is not a column: expected one of {}",
+                grid.name,
+                grid.header
+                    .iter()
+                    .map(|h| format!("`{h}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))
+            .into());
+        };
+        grid.header.remove(k);
+        for row in &mut grid.cells {
+            row.remove(k);
+        }
+    }
+    Ok(())
 }
 
 /// The records of a CSV text (quoted fields may span lines), with the line each starts on.
@@ -369,7 +413,12 @@ fn header_keys(grid: &Grid, base: &toml::Table, swept: &[String]) -> anyhow::Res
             )
             .err()
             .map_or_else(|| "not a parameter".to_string(), |e| e.to_string());
-            return Err(crate::InputError(e).into());
+            let hint = if grid.from_file {
+                format!(" (a column that is not an input: `[table] ignore = [\"{h}\"]`)")
+            } else {
+                String::new()
+            };
+            return Err(crate::InputError(format!("{e}{hint}")).into());
         }
         if swept.contains(&key) {
             return Err(crate::InputError(format!(
