@@ -307,9 +307,15 @@ fn impulse_converges_through_fast_thrust_reversals() {
     // 2.2e-5 (dopri5, paper-thrust, rtol 1e-5) and 2.8e-4 (exprk43, paper-fast, rtol 1e-4),
     // measured against the same reference.
     let e = impulse_error(&Params::paper_thrust(), Method::Dopri5, 1e-5);
-    assert!(e < 1e-5, "dopri5 paper-thrust rtol 1e-5: impulse error {e:.1e}");
+    assert!(
+        e < 1e-5,
+        "dopri5 paper-thrust rtol 1e-5: impulse error {e:.1e}"
+    );
     let e = impulse_error(&Params::paper_fast(), Method::ExpRk43, 1e-4);
-    assert!(e < 1e-4, "exprk43 paper-fast rtol 1e-4: impulse error {e:.1e}");
+    assert!(
+        e < 1e-4,
+        "exprk43 paper-fast rtol 1e-4: impulse error {e:.1e}"
+    );
 }
 
 #[test]
@@ -498,7 +504,11 @@ fn satellite_altitude_is_exact_for_any_angle() {
         let latches = tether_core::Latches::default();
         model.evaluate(0.0, &y, &latches, &mut dy, &mut out, None);
         let h = model.satellite_altitude_m(&y);
-        assert!((out.satellite_altitude_m - h).abs() < 1e-7, "{} vs {h}", out.satellite_altitude_m);
+        assert!(
+            (out.satellite_altitude_m - h).abs() < 1e-7,
+            "{} vs {h}",
+            out.satellite_altitude_m
+        );
     }
 }
 

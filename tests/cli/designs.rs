@@ -436,20 +436,33 @@ fn a_tables_bookkeeping_columns_are_skipped_by_ignore_and_refused_without_it() {
     let t = tempfile::tempdir().unwrap();
     write(t.path(), "runs.csv", CSV);
     write(t.path(), "ids.csv", &csv_with_bookkeeping());
-    let plain = write(t.path(), "plain.toml", &TABLE_SPEC.replace("TABLE", "runs.csv"));
+    let plain = write(
+        t.path(),
+        "plain.toml",
+        &TABLE_SPEC.replace("TABLE", "runs.csv"),
+    );
     let spec = |name: &str, ignore: &str| {
         let text = TABLE_SPEC.replace("TABLE", "ids.csv") + ignore;
         write(t.path(), name, &text)
     };
     // Without `ignore` the id column is an unknown key, and the message says what to do.
     let bare = spec("bare.toml", "");
-    let err = run_refused(&["study", "check", s(&bare), "--pilot", "0"], "column `run_id`");
-    assert!(err.contains("ids.csv") && err.contains("ignore = [\"run_id\"]"), "{err}");
+    let err = run_refused(
+        &["study", "check", s(&bare), "--pilot", "0"],
+        "column `run_id`",
+    );
+    assert!(
+        err.contains("ids.csv") && err.contains("ignore = [\"run_id\"]"),
+        "{err}"
+    );
     // A name that is not a column is refused, naming it and the header.
     let typo = spec("typo.toml", "ignore = [\"run_id\", \"notes\"]\n");
     let out = t.path().join("typo");
     let err = run_refused(&["study", "run", s(&typo), "--out", s(&out)], "`notes`");
-    assert!(err.contains("not a column") && err.contains("`note`"), "{err}");
+    assert!(
+        err.contains("not a column") && err.contains("`note`"),
+        "{err}"
+    );
     assert!(!out.exists(), "nothing written");
     // With both named, the cases are the plain table's, input for input and result for result.
     let ids = spec("ids.toml", "ignore = [\"run_id\", \"note\"]\n");

@@ -600,7 +600,10 @@ mod tests {
                 let mut y_off = [0.0; 2];
                 Stepper::<NonlinearSplit>::interpolate(&st, off, &mut y_off);
                 for i in 0..2 {
-                    assert!((y_off[i] - y[i]).abs() < 1e-9, "θ = {q}: {y_off:?} vs {y:?}");
+                    assert!(
+                        (y_off[i] - y[i]).abs() < 1e-9,
+                        "θ = {q}: {y_off:?} vs {y:?}"
+                    );
                 }
             }
         }

@@ -219,8 +219,16 @@ pub(super) fn event_values(
 /// a thruster is off) into their slots of `g`.
 fn thrust_kink_values(limit: f64, latches: &Latches, out: &Outputs, g: &mut [f64]) {
     let kinks = [
-        (latches.inplane, out.thrust_inplane_demand_n, Event::InplaneDemandLow),
-        (latches.outofplane, out.thrust_outofplane_demand_n, Event::OutofplaneDemandLow),
+        (
+            latches.inplane,
+            out.thrust_inplane_demand_n,
+            Event::InplaneDemandLow,
+        ),
+        (
+            latches.outofplane,
+            out.thrust_outofplane_demand_n,
+            Event::OutofplaneDemandLow,
+        ),
     ];
     for (on, demand, low) in kinks {
         for (k, shift) in [limit, 0.0, -limit].into_iter().enumerate() {
