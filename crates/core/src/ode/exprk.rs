@@ -144,16 +144,9 @@ impl StepSets {
         block.add_from(&self.half, &self.quarter, &mut self.three_quarters);
     }
 
-    /// Forgets the step size (after A changed).
+    /// Forgets the step size (after A changed): `full.tau` is the key every lookup compares.
     fn clear(&mut self) {
-        for s in [
-            &mut self.quarter,
-            &mut self.half,
-            &mut self.three_quarters,
-            &mut self.full,
-        ] {
-            s.tau = f64::NAN;
-        }
+        self.full.tau = f64::NAN;
     }
 
     /// The set at fraction θ of the step, if θ is one of the quarters.

@@ -54,6 +54,21 @@ pub enum Event {
     OutofplaneDemandHigh,
 }
 
+/// The kink events of each side thruster (in-plane, out-of-plane), at demand = −limit, 0 and
+/// +limit: the one list that [`Event::is_thrust_kink`] and the event functions read.
+pub const THRUST_KINKS: [[Event; 3]; 2] = [
+    [
+        Event::InplaneDemandLow,
+        Event::InplaneDemandZero,
+        Event::InplaneDemandHigh,
+    ],
+    [
+        Event::OutofplaneDemandLow,
+        Event::OutofplaneDemandZero,
+        Event::OutofplaneDemandHigh,
+    ],
+];
+
 /// Number of [`Event`]s.
 pub(super) const N_EV: usize = 17;
 
@@ -104,17 +119,21 @@ impl Event {
         }
     }
 
-    /// A kink of a side thruster's force (the integrator only restarts there).
+    /// A kink of a side thruster's force (the integrator only restarts there): one of
+    /// [`THRUST_KINKS`].
     pub const fn is_thrust_kink(self) -> bool {
-        matches!(
-            self,
-            Event::InplaneDemandLow
-                | Event::InplaneDemandZero
-                | Event::InplaneDemandHigh
-                | Event::OutofplaneDemandLow
-                | Event::OutofplaneDemandZero
-                | Event::OutofplaneDemandHigh
-        )
+        let mut i = 0;
+        while i < THRUST_KINKS.len() {
+            let mut k = 0;
+            while k < 3 {
+                if THRUST_KINKS[i][k] as usize == self as usize {
+                    return true;
+                }
+                k += 1;
+            }
+            i += 1;
+        }
+        false
     }
 
     /// The direction of every event, in index order.
@@ -218,21 +237,13 @@ pub(super) fn event_values(
 /// The kink functions of the side thrusters (demand + limit, demand, demand − limit; 1 while
 /// a thruster is off) into their slots of `g`.
 fn thrust_kink_values(limit: f64, latches: &Latches, out: &Outputs, g: &mut [f64]) {
-    let kinks = [
-        (
-            latches.inplane,
-            out.thrust_inplane_demand_n,
-            Event::InplaneDemandLow,
-        ),
-        (
-            latches.outofplane,
-            out.thrust_outofplane_demand_n,
-            Event::OutofplaneDemandLow,
-        ),
+    let thrusters = [
+        (latches.inplane, out.thrust_inplane_demand_n),
+        (latches.outofplane, out.thrust_outofplane_demand_n),
     ];
-    for (on, demand, low) in kinks {
-        for (k, shift) in [limit, 0.0, -limit].into_iter().enumerate() {
-            g[low.index() + k] = if on { demand + shift } else { 1.0 };
+    for ((on, demand), kinks) in thrusters.into_iter().zip(THRUST_KINKS) {
+        for (e, shift) in kinks.into_iter().zip([limit, 0.0, -limit]) {
+            g[e.index()] = if on { demand + shift } else { 1.0 };
         }
     }
 }
@@ -269,7 +280,12 @@ mod tests {
         assert_eq!(kink(Event::OutofplaneDemandZero), 3.0 * lim);
         assert_eq!(kink(Event::OutofplaneDemandHigh), 2.0 * lim);
         event_values(&model, &Latches::default(), &y, &out, false, &mut g);
-        for e in Event::ALL.into_iter().filter(|e| e.is_thrust_kink()) {
+        let kinks: Vec<Event> = Event::ALL
+            .into_iter()
+            .filter(|e| e.is_thrust_kink())
+            .collect();
+        assert_eq!(kinks, THRUST_KINKS.concat(), "the six kinks, in slot order");
+        for e in kinks {
             assert_eq!(g[e.index()], 1.0, "{e:?} while off");
             assert_eq!(e.direction(), Direction::Either, "{e:?}");
         }
