@@ -41,7 +41,7 @@ fn bench_rhs(c: &mut Criterion) {
         inplane: true,
         outofplane: true,
         axial: None,
-        brake: false,
+        ..Latches::default()
     };
     for nu in [1usize, 3, 5] {
         for drag in [true, false] {

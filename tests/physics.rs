@@ -301,21 +301,62 @@ fn impulse_error(p: &Params, method: Method, rtol: f64) -> f64 {
 fn impulse_converges_through_fast_thrust_reversals() {
     // On paper-thrust the out-of-plane demand sweeps from −5 N to +5 N in a few seconds at
     // t ≈ 12,190 s (large reel rate), and on paper-fast the side thrusters saturate and
-    // reverse repeatedly. A step across such a sweep misses the notch in |F| (or straddles a
-    // clamp corner) and its error estimate does not see it. With the kinks located as events
-    // (docs/model.md §5) the impulse follows the tolerance; without them these errors were
-    // 2.2e-5 (dopri5, paper-thrust, rtol 1e-5) and 2.8e-4 (exprk43, paper-fast, rtol 1e-4),
-    // measured against the same reference.
-    let e = impulse_error(&Params::paper_thrust(), Method::Dopri5, 1e-5);
+    // reverse repeatedly. The kinks of the clamped law and of |F| are located events, and
+    // between two of them each thruster is held to one smooth piece of its law (docs/model.md
+    // §4), so no step sees a kink and the impulse follows the tolerance at the method's order.
+    // Measured against the same reference, with kinks inside steps: dopri5 paper-thrust
+    // 2.2e-5 at rtol 1e-5 and 1.6e-6 at 1e-6 (the default); exprk43 paper-thrust 5.4e-4 and
+    // paper-fast 2.8e-4 at rtol 1e-4. Located kinks but restarts from the dense output of a
+    // step that had run across them: 3.6e-6, 1.6e-6, 5.4e-4, 1.6e-5. Now 8.9e-8, 4.3e-9,
+    // 5.8e-6, 1.2e-5.
+    let cases = [
+        (Params::paper_thrust(), Method::Dopri5, 1e-5, 1e-6),
+        (Params::paper_thrust(), Method::Dopri5, 1e-6, 1e-7),
+        (Params::paper_thrust(), Method::ExpRk43, 1e-4, 5e-5),
+        (Params::paper_fast(), Method::ExpRk43, 1e-4, 1e-4),
+    ];
+    for (p, method, rtol, bound) in cases {
+        let e = impulse_error(&p, method, rtol);
+        assert!(
+            e < bound,
+            "{method:?} rtol {rtol:e}: impulse error {e:.1e} (bound {bound:e})"
+        );
+    }
+}
+
+#[test]
+fn thrusters_latched_at_the_start_with_zero_demand_take_the_side_it_moves_to() {
+    // The in-plane thruster (the only side thruster here) latches at t = 0, where α̇ = 0
+    // makes its demand exactly 0: on the kink of |F|, where the two pieces give impulse rates
+    // +d and −d. The piece must be the one the demand moves into, or the impulse would run
+    // backwards until the next restart (measured with the other piece: it falls by 9 N·s
+    // over the first 12 s).
+    let mut p = Params::paper_thrust();
+    p.thrusters.inplane_threshold_rad = -0.05;
+    p.thrusters.outofplane = false;
+    p.solver.rtol = 1e-8;
+    p.solver.atol = 1e-10;
+    let (s, traj) = simulate(
+        &p,
+        &RunOptions {
+            sample_interval_s: Some(2.0),
+            ..RunOptions::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(s.first_fire_inplane_s, Some(0.0));
+    let traj = traj.unwrap();
+    let j = traj.column("impulse_total_n_s").unwrap();
+    let worst = j
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .fold(f64::INFINITY, f64::min);
     assert!(
-        e < 1e-5,
-        "dopri5 paper-thrust rtol 1e-5: impulse error {e:.1e}"
+        worst >= -1e-9,
+        "the impulse decreased by {:.3e} N s",
+        -worst
     );
-    let e = impulse_error(&Params::paper_fast(), Method::ExpRk43, 1e-4);
-    assert!(
-        e < 1e-4,
-        "exprk43 paper-fast rtol 1e-4: impulse error {e:.1e}"
-    );
+    assert!(s.total_impulse_n_s > 0.0, "{}", s.total_impulse_n_s);
 }
 
 #[test]

@@ -14,7 +14,7 @@ pub mod simulate;
 pub mod state;
 mod trig;
 
-pub use model::{AxialLatch, Latches, Model, Outputs};
+pub use model::{AxialLatch, Latches, Model, Outputs, SidePiece};
 pub use outcome::{outcomes_help, outcomes_markdown, OUTCOMES};
 pub use params::TetherEndAction;
 pub use params::{ParamError, Params, Preset, PRESETS};

@@ -28,6 +28,73 @@ pub struct Latches {
     pub axial: Option<AxialLatch>,
     /// Drum brake holding the reel at the tether end (u₁ ≡ 0, ℓ = L).
     pub brake: bool,
+    /// The piece of each side thruster's law (in-plane, out-of-plane) in use until the next
+    /// restart; [`SidePiece::Whole`] evaluates the clamp and |F| as they are.
+    pub side_pieces: [SidePiece; 2],
+}
+
+/// A smooth piece of a side thruster's force law. With demand d and limit L the law
+/// F = clamp(d, −L, L) and its impulse rate |F| have kinks at d = −L, 0 and L; on each of the
+/// four pieces between them both are smooth (constant or linear in d). The run's driver holds
+/// one piece between two restarts and moves to the next one at the located kink (docs/model.md
+/// §4), so that no integration step sees a kink: a step that runs past one evaluates the
+/// piece's formula beyond it (F = d past the clamp), which the located crossing then cuts off.
+/// `Whole` (the default) is the law with its kinks, for callers that do not locate them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SidePiece {
+    /// The whole law: F = clamp(d, −L, L), impulse rate |F|.
+    #[default]
+    Whole,
+    /// d ≤ −L: F = −L, impulse rate L.
+    Low,
+    /// −L ≤ d ≤ 0: F = d, impulse rate −d.
+    Negative,
+    /// 0 ≤ d ≤ L: F = d, impulse rate d.
+    Positive,
+    /// d ≥ L: F = L, impulse rate L.
+    High,
+}
+
+impl SidePiece {
+    /// The four pieces in the order of d; kink k (at −L, 0, L for k = 0, 1, 2) lies between
+    /// `ORDERED[k]` and `ORDERED[k + 1]`.
+    pub const ORDERED: [SidePiece; 4] = [
+        SidePiece::Low,
+        SidePiece::Negative,
+        SidePiece::Positive,
+        SidePiece::High,
+    ];
+
+    /// The force F [N] and impulse rate [N] of this piece for demand `d` [N] and limit `limit` [N].
+    #[inline(always)]
+    pub fn force_and_rate(self, d: f64, limit: f64) -> (f64, f64) {
+        match self {
+            SidePiece::Whole => {
+                let f = d.clamp(-limit, limit);
+                (f, f.abs())
+            }
+            SidePiece::Low => (-limit, limit),
+            SidePiece::Negative => (d, -d),
+            SidePiece::Positive => (d, d),
+            SidePiece::High => (limit, limit),
+        }
+    }
+
+    /// The piece whose open interval holds `d`; `None` on a kink (d = −L, 0 or L exactly) or
+    /// for a non-finite d.
+    pub fn containing(d: f64, limit: f64) -> Option<SidePiece> {
+        if d < -limit {
+            Some(SidePiece::Low)
+        } else if d > -limit && d < 0.0 {
+            Some(SidePiece::Negative)
+        } else if d > 0.0 && d < limit {
+            Some(SidePiece::Positive)
+        } else if d > limit {
+            Some(SidePiece::High)
+        } else {
+            None
+        }
+    }
 }
 
 /// When the tether-aligned thruster latched on: the terminal reel-in starts from here.
@@ -86,6 +153,8 @@ struct ThrustLaws {
     tau: f64,
     /// The side laws' demands before the clamp (F₁, F₂ unclamped).
     demand: [f64; 2],
+    /// The side thrusters' impulse rates |F₁|, |F₂| as their pieces give them.
+    impulse_rates: [f64; 2],
 }
 
 /// What an impulsive drum stop did to the state ([`Model::apply_drum_stop`]).
@@ -637,7 +706,8 @@ impl Model {
         let q_alpha = loads.grav.alpha + loads.aero.alpha + ints.y_l * att.cb * f1;
         let q_beta = loads.grav.beta + loads.aero.beta - ints.y_l * f2;
         let (add, bdd) = attitude_accels(&att, &ints, w, c.bd, q_alpha, q_beta);
-        write_derivatives::<N>(dy, &c, &acc, [add, bdd], [f1, f2, tau]);
+        let [r1, r2] = thrust.impulse_rates;
+        write_derivatives::<N>(dy, &c, &acc, [add, bdd], [r1, r2, tau]);
         self.tensions::<N>(&c, &loads, &acc, out);
         out.thrust_inplane_n = f1;
         out.thrust_outofplane_n = f2;
@@ -994,8 +1064,8 @@ impl Model {
     }
 
     /// Controls, thrust laws (docs/model.md §4, Eqs. 30–35): the side forces F₁, F₂ of the
-    /// latched thrusters (their demands clamped to ±`thrusters.side_limit_n`) and the
-    /// tether-aligned thrust τ.
+    /// latched thrusters (their demands clamped to ±`thrusters.side_limit_n`, on the
+    /// [`SidePiece`] each is held to) with their impulse rates, and the tether-aligned thrust τ.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn thrust_laws<const N: usize>(
@@ -1034,12 +1104,20 @@ impl Model {
         } else {
             0.0
         };
-        let [f1, f2] = demand.map(|d| d.clamp(-th.side_limit_n, th.side_limit_n));
+        let on = [latches.inplane, latches.outofplane];
+        let [(f1, r1), (f2, r2)] = std::array::from_fn(|i| {
+            if on[i] {
+                latches.side_pieces[i].force_and_rate(demand[i], th.side_limit_n)
+            } else {
+                (0.0, 0.0)
+            }
+        });
         ThrustLaws {
             f1,
             f2,
             tau,
             demand,
+            impulse_rates: [r1, r2],
         }
     }
 
@@ -1244,15 +1322,15 @@ fn attitude_accels<const N: usize>(
 }
 
 /// Writes dy/dt in the order of the state table: the rates of the coordinates, the
-/// accelerations `acc` = (u̇₁, q̈), `angle_acc` = (α̈, β̈), and the impulse rates |F₁|, |F₂|, τ
-/// from `thrust` = (F₁, F₂, τ).
+/// accelerations `acc` = (u̇₁, q̈), `angle_acc` = (α̈, β̈), and the impulse rates
+/// `impulse_rates` = (|F₁|, |F₂|, τ).
 #[inline(always)]
 fn write_derivatives<const N: usize>(
     dy: &mut [f64],
     c: &Coords<'_, N>,
     acc: &[f64; MAXN],
     angle_acc: [f64; 2],
-    thrust: [f64; 3],
+    impulse_rates: [f64; 3],
 ) {
     let sl = StateLayout::new(N);
     dy[sl.length()] = c.u1;
@@ -1265,9 +1343,9 @@ fn write_derivatives<const N: usize>(
     dy[sl.reel_rate()] = acc[0];
     dy[sl.alpha_rate()] = angle_acc[0];
     dy[sl.beta_rate()] = angle_acc[1];
-    dy[sl.impulse_inplane()] = thrust[0].abs();
-    dy[sl.impulse_outofplane()] = thrust[1].abs();
-    dy[sl.impulse_axial()] = thrust[2];
+    dy[sl.impulse_inplane()] = impulse_rates[0];
+    dy[sl.impulse_outofplane()] = impulse_rates[1];
+    dy[sl.impulse_axial()] = impulse_rates[2];
 }
 
 /// ∫₀ᴸ sin(γ_i x/L) sin(γ_j x/L) dx.
@@ -1444,6 +1522,30 @@ fn gauss_legendre() -> ([f64; GL_N], [f64; GL_N]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// On each piece of a side thruster's law the force and the impulse rate are the whole
+    /// law's clamp(d) and |clamp(d)| inside the piece's interval; the two pieces at a kink
+    /// agree there (so a step that runs a little past a kink continues the law without a jump);
+    /// `containing` finds the piece of every d off the kinks and none on them.
+    #[test]
+    fn side_pieces_are_the_smooth_pieces_of_the_clamped_law() {
+        let lim = 5.0;
+        for (k, at) in [-lim, 0.0, lim].into_iter().enumerate() {
+            let (below, above) = (SidePiece::ORDERED[k], SidePiece::ORDERED[k + 1]);
+            assert_eq!(below.force_and_rate(at, lim), above.force_and_rate(at, lim));
+            assert_eq!(SidePiece::containing(at, lim), None, "{at}");
+        }
+        for d in [-12.0, -5.5, -4.0, -0.1, 0.1, 3.0, 4.999, 7.0] {
+            let piece = SidePiece::containing(d, lim).expect("off the kinks");
+            let whole = SidePiece::Whole.force_and_rate(d, lim);
+            assert_eq!(piece.force_and_rate(d, lim), whole, "{d}: {piece:?}");
+        }
+        assert_eq!(SidePiece::containing(f64::NAN, lim), None);
+        // Past its kink a piece keeps its own formula: F = d beyond the clamp, rate −d for d > 0.
+        assert_eq!(SidePiece::Positive.force_and_rate(6.0, lim), (6.0, 6.0));
+        assert_eq!(SidePiece::Negative.force_and_rate(0.5, lim), (0.5, -0.5));
+        assert_eq!(SidePiece::Low.force_and_rate(-4.0, lim), (-lim, lim));
+    }
 
     #[test]
     fn modal_roots_satisfy_characteristic_equation() {

@@ -8,7 +8,7 @@ use super::extremes::Extremes;
 use super::tracker::{Interrupt, Tracker};
 use super::trajectory::RowKind;
 use super::{empty_summary, Outcome, RunOptions, ScaledSystem, Summary, Trajectory};
-use crate::model::{AxialLatch, Model};
+use crate::model::{AxialLatch, Model, Outputs, SidePiece};
 use crate::ode::{AnyStepper, EventLocator, OdeError, OdeSystem, StepperOptions, StopReason};
 use crate::ode::{Stepper, Tolerances};
 use crate::params::TetherEndAction;
@@ -16,6 +16,15 @@ use crate::state::StateLayout;
 
 /// How a run ended, when it has ended: its outcome and time [s].
 type Terminal = Option<(Outcome, f64)>;
+
+/// The time step [s] of the probe that tells which way a side thruster's demand moves when it
+/// sits exactly on a kink at a restart ([`Driver::demand_trend`]).
+const TREND_PROBE_S: f64 = 1e-6;
+
+/// The demands d₁, d₂ of the side thrusters [N] in `out`.
+fn demands(out: &Outputs) -> [f64; 2] {
+    [out.thrust_inplane_demand_n, out.thrust_outofplane_demand_n]
+}
 
 /// The state of one run between events.
 pub(super) struct Driver<'m> {
@@ -131,6 +140,7 @@ impl<'m> Driver<'m> {
             }
             self.refresh();
         }
+        self.settle_side_pieces();
         self.tr.ext.track(self.model, &self.tr.yp, &self.sys.out);
         self.push_row(RowKind::Start);
         let p = &self.model.params;
@@ -254,7 +264,7 @@ impl<'m> Driver<'m> {
                 self.release_brake();
                 None
             }
-            // A kink of the right-hand side: only the restart below.
+            // A kink of a side thruster's law: the next piece, in `settle_side_pieces` below.
             Event::InplaneDemandLow
             | Event::InplaneDemandZero
             | Event::InplaneDemandHigh
@@ -264,6 +274,7 @@ impl<'m> Driver<'m> {
             Event::InplaneOn | Event::OutofplaneOn | Event::AxialOn => {
                 self.latch(e);
                 self.refresh();
+                self.settle_side_pieces();
                 self.push_row(match e {
                     Event::InplaneOn => RowKind::InplaneOn,
                     Event::OutofplaneOn => RowKind::OutofplaneOn,
@@ -273,9 +284,63 @@ impl<'m> Driver<'m> {
             }
         };
         if terminal.is_none() {
+            // After a kink, and after a drum stop (its jump in u₁ moves the demands).
+            self.settle_side_pieces();
             self.stepper.reset(&mut self.sys, self.t, &self.yi);
         }
         terminal.map(|o| (o, tr))
+    }
+
+    /// Holds each latched side thruster, until the next restart, to the piece of its law
+    /// ([`SidePiece`]) that the demand is on at the current point (as of the last `refresh`);
+    /// a demand exactly on a kink (a located root may land on it) takes the piece on the side
+    /// it moves to. Re-evaluates the event functions if anything changed. Every restart of
+    /// the integrator passes here, so a step never sees a kink of the law.
+    fn settle_side_pieces(&mut self) {
+        let limit = self.model.params.thrusters.side_limit_n;
+        let on = [self.sys.latches.inplane, self.sys.latches.outofplane];
+        let here = demands(&self.sys.out);
+        let mut evaluated_elsewhere = false;
+        let mut changed = false;
+        for (i, (on, d)) in on.into_iter().zip(here).enumerate() {
+            if !on || !d.is_finite() {
+                continue;
+            }
+            let piece = match SidePiece::containing(d, limit) {
+                Some(piece) => piece,
+                None => {
+                    evaluated_elsewhere = true;
+                    let k = if d < 0.0 {
+                        0
+                    } else if d == 0.0 {
+                        1
+                    } else {
+                        2
+                    };
+                    let up = self.demand_trend(i) >= 0.0;
+                    SidePiece::ORDERED[k + usize::from(up)]
+                }
+            };
+            changed |= piece != self.sys.latches.side_pieces[i];
+            self.sys.latches.side_pieces[i] = piece;
+        }
+        if changed || evaluated_elsewhere {
+            self.refresh();
+        }
+    }
+
+    /// How demand `i` changes from the current point: its value after one Euler step of
+    /// [`TREND_PROBE_S`] along the flow minus its value here (leaves other outputs in
+    /// `sys.out`; the caller refreshes).
+    fn demand_trend(&mut self, i: usize) -> f64 {
+        let mut f = vec![0.0; self.yi.len()];
+        self.sys.rhs(self.t, &self.yi, &mut f);
+        let d0 = demands(&self.sys.out)[i];
+        let y1: Vec<f64> = (self.yi.iter().zip(&f))
+            .map(|(y, f)| y + TREND_PROBE_S * f)
+            .collect();
+        self.sys.rhs(self.t + TREND_PROBE_S, &y1, &mut f);
+        demands(&self.sys.out)[i] - d0
     }
 
     /// Slack at the current point: ends the run (`events.stop_at_slack`), or is recorded and
