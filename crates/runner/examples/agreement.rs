@@ -96,6 +96,10 @@ fn run_all(study: &Study, n: u64) -> Vec<CaseResult> {
         .collect()
 }
 
+/// The relative difference the counts of differing cases are taken at (the accuracy the
+/// performance work asks for).
+const OVER: f64 = 1e-4;
+
 fn rel(a: f64, b: f64) -> f64 {
     if a == b {
         0.0
@@ -114,6 +118,8 @@ fn main() -> Result<()> {
     let (ra, rb) = (run_all(&sa, n), run_all(&sb, n));
     let mut differ = Vec::new();
     let (mut d_time, mut d_impulse, mut compared) = (0.0_f64, 0.0_f64, 0_u64);
+    // The cases with the largest differences, and how many differ by more than 1e-4.
+    let (mut worst_time, mut worst_impulse, mut over_time, mut over_impulse) = (0, 0, 0, 0);
     for (x, y) in ra.iter().zip(&rb) {
         let (oa, ob) = (x.row.outcome(), y.row.outcome());
         if oa != ob {
@@ -125,10 +131,19 @@ fn main() -> Result<()> {
         };
         compared += 1;
         let time = |s: &tether_core::Summary| s.retrieval_time_s.or(s.slack_time_s);
+        let id = x.row.case_id;
         if let (Some(t1), Some(t2)) = (time(p), time(q)) {
-            d_time = d_time.max(rel(t1, t2));
+            let d = rel(t1, t2);
+            over_time += u64::from(d > OVER);
+            if d > d_time {
+                (d_time, worst_time) = (d, id);
+            }
         }
-        d_impulse = d_impulse.max(rel(p.total_impulse_n_s, q.total_impulse_n_s));
+        let d = rel(p.total_impulse_n_s, q.total_impulse_n_s);
+        over_impulse += u64::from(d > OVER);
+        if d > d_impulse {
+            (d_impulse, worst_impulse) = (d, id);
+        }
     }
     let side = |o: &[(String, String)]| {
         o.iter()
@@ -145,6 +160,8 @@ fn main() -> Result<()> {
                 "outcome_disagreements": differ.len(), "disagreeing_case_ids": ids,
                 "agreeing_compared": compared,
                 "max_rel_diff_time": d_time, "max_rel_diff_impulse": d_impulse,
+                "worst_case_time": worst_time, "worst_case_impulse": worst_impulse,
+                "cases_over_1e-4_time": over_time, "cases_over_1e-4_impulse": over_impulse,
             })
         );
     } else {
@@ -159,7 +176,10 @@ fn main() -> Result<()> {
             println!("  case {id}: {oa} vs {ob}");
         }
         println!(
-            "over {compared} agreeing cases: max relative difference {d_time:.2e} in retrieval/slack time, {d_impulse:.2e} in total impulse"
+            "over {compared} agreeing cases: max relative difference {d_time:.2e} in retrieval/slack time (case {worst_time}), {d_impulse:.2e} in total impulse (case {worst_impulse})"
+        );
+        println!(
+            "cases differing by more than {OVER:.0e}: {over_time} in time, {over_impulse} in total impulse"
         );
     }
     Ok(())
