@@ -176,6 +176,26 @@ def summary(P, results, impls):
             rr = f"{b['rhs_evals'] / t['rhs_evals']:.2f}×" if t else "-"
             P(f"| {preset} | {name} | rtol {b['_rtol']:g} | {fmt_t(b['wall_s'])} | {b['rhs_evals']} | {tr} | {rr} |")
     P("")
+    against_default(P, results)
+
+
+def against_default(P, results):
+    """tether's fastest setting within TOL against its default (dopri5 at rtol 1e-6), per preset:
+    the performance target is 3x less wall time and 5x fewer RHS evaluations."""
+    P(f"## tether's fastest setting within {TOL:g} against its default (dopri5, rtol 1e-6)\n")
+    P("| preset | default: time, RHS evals | fastest within the tolerance | time, RHS evals | time ratio | RHS ratio |")
+    P("|---|---|---|---|---|---|")
+    for preset, rows in results:
+        default = next((r for r in rows if r["_impl"] == "tether dopri5" and r["_rtol"] == 1e-6), None)
+        within = [r for r in rows if r["_impl"].startswith("tether ") and r["_err"]["max"] <= TOL]
+        if default is None or not within:
+            P(f"| {preset} | {'-' if default is None else fmt_t(default['wall_s'])} | none | | | |")
+            continue
+        t = min(within, key=lambda r: r["wall_s"])
+        P(f"| {preset} | {fmt_t(default['wall_s'])}, {default['rhs_evals']} | {t['_impl']} rtol {t['_rtol']:g} | "
+          f"{fmt_t(t['wall_s'])}, {t['rhs_evals']} | {default['wall_s'] / t['wall_s']:.2f}× | "
+          f"{default['rhs_evals'] / t['rhs_evals']:.2f}× |")
+    P("")
 
 
 def main():
@@ -185,7 +205,9 @@ def main():
     ap.add_argument("--skip", action="append", default=[], choices=["numbalsoda", "cvode", "diffsol"])
     a = ap.parse_args()
     presets = PRESETS[:1] if a.quick else PRESETS
-    rtols = [1e-6, 1e-7] if a.quick else [1e-4, 1e-5, 1e-6, 1e-7, 1e-8]
+    # From 1e-3: a method that reaches 1e-4 at a looser setting (exprk43 on paper-tension-only)
+    # may show it; every implementation gets the same ladder.
+    rtols = [1e-6, 1e-7] if a.quick else [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8]
     reps = 1 if a.quick else a.reps
     for path in [TETHER, OWN] + ([] if "diffsol" in a.skip else [DIFFSOL]):
         if not os.path.exists(path):
