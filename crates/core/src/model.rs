@@ -80,8 +80,21 @@ impl SidePiece {
         }
     }
 
+    /// The demands [N] at which the law has its kinks: −limit, 0, +limit. Kink k lies between
+    /// `ORDERED[k]` and `ORDERED[k + 1]`; the event functions are d minus these.
+    pub fn kinks(limit: f64) -> [f64; 3] {
+        [-limit, 0.0, limit]
+    }
+
+    /// The two pieces (below, above) that meet at the kink `d` sits exactly on; `None` off the
+    /// kinks.
+    pub fn meeting_at(d: f64, limit: f64) -> Option<(SidePiece, SidePiece)> {
+        let k = Self::kinks(limit).iter().position(|&kink| kink == d)?;
+        Some((Self::ORDERED[k], Self::ORDERED[k + 1]))
+    }
+
     /// The piece whose open interval holds `d`; `None` on a kink (d = −L, 0 or L exactly) or
-    /// for a non-finite d.
+    /// for a NaN d.
     pub fn containing(d: f64, limit: f64) -> Option<SidePiece> {
         if d < -limit {
             Some(SidePiece::Low)
@@ -1534,7 +1547,9 @@ mod tests {
             let (below, above) = (SidePiece::ORDERED[k], SidePiece::ORDERED[k + 1]);
             assert_eq!(below.force_and_rate(at, lim), above.force_and_rate(at, lim));
             assert_eq!(SidePiece::containing(at, lim), None, "{at}");
+            assert_eq!(SidePiece::meeting_at(at, lim), Some((below, above)), "{at}");
         }
+        assert_eq!(SidePiece::meeting_at(0.1, lim), None);
         for d in [-12.0, -5.5, -4.0, -0.1, 0.1, 3.0, 4.999, 7.0] {
             let piece = SidePiece::containing(d, lim).expect("off the kinks");
             let whole = SidePiece::Whole.force_and_rate(d, lim);

@@ -303,23 +303,20 @@ impl<'m> Driver<'m> {
         let mut evaluated_elsewhere = false;
         let mut changed = false;
         for (i, (on, d)) in on.into_iter().zip(here).enumerate() {
-            if !on || !d.is_finite() {
+            if !on {
                 continue;
             }
-            let piece = match SidePiece::containing(d, limit) {
-                Some(piece) => piece,
-                None => {
-                    evaluated_elsewhere = true;
-                    let k = if d < 0.0 {
-                        0
-                    } else if d == 0.0 {
-                        1
-                    } else {
-                        2
-                    };
-                    let up = self.demand_trend(i) >= 0.0;
-                    SidePiece::ORDERED[k + usize::from(up)]
+            let piece = if let Some(piece) = SidePiece::containing(d, limit) {
+                piece
+            } else if let Some((below, above)) = SidePiece::meeting_at(d, limit) {
+                evaluated_elsewhere = true;
+                if self.demand_trend(i) >= 0.0 {
+                    above
+                } else {
+                    below
                 }
+            } else {
+                continue; // NaN: the run fails at its next step.
             };
             changed |= piece != self.sys.latches.side_pieces[i];
             self.sys.latches.side_pieces[i] = piece;

@@ -2,7 +2,7 @@
 //! locator), the direction in which each event function crosses, and the event functions
 //! themselves ([`event_values`]) at a physical state with the model's outputs there.
 
-use crate::model::{Latches, Model, Outputs};
+use crate::model::{Latches, Model, Outputs, SidePiece};
 use crate::ode::Direction;
 
 /// The located events. Each has an event function g ([`event_values`]); the event is a
@@ -234,16 +234,16 @@ pub(super) fn event_values(
     thrust_kink_values(th.side_limit_n, latches, out, g);
 }
 
-/// The kink functions of the side thrusters (demand + limit, demand, demand − limit; 1 while
-/// a thruster is off) into their slots of `g`.
+/// The kink functions of the side thrusters (demand minus each of [`SidePiece::kinks`]:
+/// demand + limit, demand, demand − limit; 1 while a thruster is off) into their slots of `g`.
 fn thrust_kink_values(limit: f64, latches: &Latches, out: &Outputs, g: &mut [f64]) {
     let thrusters = [
         (latches.inplane, out.thrust_inplane_demand_n),
         (latches.outofplane, out.thrust_outofplane_demand_n),
     ];
-    for ((on, demand), kinks) in thrusters.into_iter().zip(THRUST_KINKS) {
-        for (e, shift) in kinks.into_iter().zip([limit, 0.0, -limit]) {
-            g[e.index()] = if on { demand + shift } else { 1.0 };
+    for ((on, demand), events) in thrusters.into_iter().zip(THRUST_KINKS) {
+        for (e, kink) in events.into_iter().zip(SidePiece::kinks(limit)) {
+            g[e.index()] = if on { demand - kink } else { 1.0 };
         }
     }
 }
