@@ -601,3 +601,40 @@ fn new_events_are_located_to_the_event_tolerance() {
     let (t, tt) = located_time(&p, |s| s.end_time_s);
     assert!((t - tt).abs() <= tol, "breaking load {t} vs {tt}");
 }
+
+/// Case 1327 of studies/robustness.toml (its Sobol' point, seed 4211): the brake releases at
+/// the tether end, the reel accelerates inward to about 10 m/s, and when the exit tension
+/// falls through the axial thruster's 2 N threshold the terminal speed servo takes over
+/// (docs/model.md §4) and brakes the reel toward 1 m/s: the exit tension steps at once from
+/// 2 N to −0.9 N and goes on to −28 N.
+fn law_switch_past_zero() -> Params {
+    let mut p = Params::paper_thrust();
+    p.control.retrieval_rate_per_s = 2.0e-4;
+    p.environment.density_scale = 1.2579152187448928;
+    p.initial.alpha_rad = 0.21853646424133333;
+    p.initial.beta_rad = 0.2800533982226625;
+    p.tether.damping_pa_s = 10125450458.14477;
+    p.tether.elastic_modulus_pa = 139656462345.73798;
+    p
+}
+
+#[test]
+fn a_latch_that_steps_the_tension_past_zero_is_a_slack_there() {
+    // The slack function jumps from +2 N to −0.9 N at the latch, with no falling crossing along
+    // a step for the locator to find; the restart check makes it a slack at the latch time.
+    let p = law_switch_past_zero();
+    let (s, _) = run_summary(&p, None);
+    assert_eq!(s.outcome, Outcome::Slack, "min tension {} N", s.min_tension_n);
+    let latch = s.first_fire_axial_s.expect("the axial thruster latches");
+    assert_eq!(s.slack_time_s, Some(latch));
+    assert_eq!(s.end_time_s, latch);
+    assert!(s.min_tension_n < 0.0 && s.min_tension_n > -2.0, "{}", s.min_tension_n);
+    // Not stopping at slack: the slack is recorded at the same time and the run goes on, with
+    // the dip below zero in its extremes.
+    let mut on = p.clone();
+    on.events.stop_at_slack = false;
+    let (s, _) = run_summary(&on, None);
+    assert_ne!(s.outcome, Outcome::Slack);
+    assert_eq!(s.slack_time_s, Some(latch));
+    assert!(s.end_time_s > latch && s.min_tension_n < -20.0, "{}", s.min_tension_n);
+}

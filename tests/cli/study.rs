@@ -871,6 +871,26 @@ sample_interval_s = 30
 
 /// The robustness study's outcome counts by retrieval rate, as one line (the header comment of
 /// studies/robustness.toml and the README carry it).
+/// **Architecture Invariant**: a run that stops at slack (the robustness study does) and ends
+/// otherwise never saw a tension at or below zero: `min_tension_n > 0` on every such row. A
+/// tension pushed past zero at once by an action at an event (a control-law switch at a latch)
+/// is a slack there, not a crossing the locator could miss (before the restart check, 2 of
+/// the 2048 robustness cases ended `completed` with minima of −28 and −30 N).
+fn no_negative_tension_without_slack(dir: &Path) {
+    let (names, rows) = read_cases(dir).unwrap();
+    let col = |n: &str| names.iter().position(|x| x == n).unwrap();
+    let (id, outcome, min_t) = (col("case_id"), col("outcome"), col("min_tension_n"));
+    let bad: Vec<String> = rows
+        .iter()
+        .filter(|row| !matches!(&row[outcome], Cell::S(o) if o == "slack"))
+        .filter_map(|row| match (&row[id], row[min_t].as_f64()) {
+            (Cell::U(case), Some(t)) if t <= 0.0 => Some(format!("case {case}: {t} N")),
+            _ => None,
+        })
+        .collect();
+    assert!(bad.is_empty(), "runs ending otherwise than slack with tension <= 0: {bad:?}");
+}
+
 fn robustness_counts_line(dir: &Path) -> String {
     let v: serde_json::Value = serde_json::from_str(&run_ok(&[
         "study",
@@ -920,6 +940,7 @@ fn robustness_counts_in_the_spec_and_readme_are_current() {
     let out = t.path().join("rob");
     let spec = repo().join("studies/robustness.toml");
     run_ok(&["study", "run", s(&spec), "--out", s(&out), "--quiet"]);
+    no_negative_tension_without_slack(&out);
     let line = robustness_counts_line(&out);
     let header = std::fs::read_to_string(&spec).unwrap();
     let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();

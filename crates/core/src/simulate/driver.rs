@@ -127,31 +127,11 @@ impl<'m> Driver<'m> {
         let y0 = self.model.initial_state();
         self.sys.to_internal(&y0, &mut self.yi);
         self.refresh();
-        loop {
-            let mut changed = false;
-            for e in [Event::InplaneOn, Event::OutofplaneOn, Event::AxialOn] {
-                if self.g(e) <= 0.0 {
-                    self.latch(e);
-                    changed = true;
-                }
-            }
-            if !changed {
-                break;
-            }
-            self.refresh();
-        }
-        self.settle_side_pieces();
+        self.latch_passed_thresholds(false);
         self.tr.ext.track(self.model, &self.tr.yp, &self.sys.out);
         self.push_row(RowKind::Start);
-        let p = &self.model.params;
-        if self.g(Event::Slack) <= 0.0 && p.events.stop_at_slack {
-            return Some((Outcome::Slack, 0.0));
-        }
-        if self.g(Event::WrapupAlpha) <= 0.0 || self.g(Event::WrapupBeta) <= 0.0 {
-            return Some((Outcome::Wrapup, 0.0));
-        }
-        if let Some(o) = self.floor_or_break() {
-            return Some((o, 0.0));
+        if let Some(end) = self.already_met() {
+            return Some(end);
         }
         if self.g(Event::TetherEnd) <= 0.0 && self.paying_out_at_start() {
             if let Some(o) = self.tether_end() {
@@ -160,6 +140,56 @@ impl<'m> Driver<'m> {
         }
         self.stepper.reset(&mut self.sys, self.t, &self.yi);
         None
+    }
+
+    /// Latches every thruster whose threshold is already passed at the current point, again
+    /// until none is left (one thruster's force moves the tension that the axial threshold
+    /// reads), and settles the side pieces; `record` adds a trajectory row per latch (not at
+    /// the start, whose row shows them).
+    fn latch_passed_thresholds(&mut self, record: bool) {
+        const ON: [(Event, RowKind); 3] = [
+            (Event::InplaneOn, RowKind::InplaneOn),
+            (Event::OutofplaneOn, RowKind::OutofplaneOn),
+            (Event::AxialOn, RowKind::AxialOn),
+        ];
+        loop {
+            let due = ON.map(|(e, _)| self.g(e) <= 0.0);
+            if !due.contains(&true) {
+                break;
+            }
+            for ((e, _), due) in ON.iter().zip(due) {
+                if due {
+                    self.latch(*e);
+                }
+            }
+            self.refresh();
+            self.settle_side_pieces();
+            for ((_, kind), due) in ON.iter().zip(due) {
+                if due && record {
+                    self.push_row(*kind);
+                }
+            }
+        }
+        self.settle_side_pieces();
+    }
+
+    /// A slack, wrap-up, altitude floor or breaking load already met at the current point
+    /// (as of the last `refresh`): the run's end, or for a slack that does not stop the run
+    /// its record. The locator sees only crossings along a step; an action at an event can
+    /// move a function past its zero at once (the axial thrust switching on drops the
+    /// tension by more than its threshold, the drum stop's impact load raises it), so the
+    /// start and every restart check here.
+    fn already_met(&mut self) -> Terminal {
+        if self.g(Event::Slack) <= 0.0 {
+            self.tr.ext.track(self.model, &self.tr.yp, &self.sys.out);
+            if let Some(end) = self.slack() {
+                return Some(end);
+            }
+        }
+        if self.g(Event::WrapupAlpha) <= 0.0 || self.g(Event::WrapupBeta) <= 0.0 {
+            return Some((Outcome::Wrapup, self.t));
+        }
+        self.floor_or_break().map(|o| (o, self.t))
     }
 
     /// Altitude floor or breaking load already passed at the current point.
@@ -283,12 +313,17 @@ impl<'m> Driver<'m> {
                 None
             }
         };
-        if terminal.is_none() {
-            // After a kink, and after a drum stop (its jump in u₁ moves the demands).
-            self.settle_side_pieces();
-            self.stepper.reset(&mut self.sys, self.t, &self.yi);
+        if terminal.is_some() {
+            return terminal.map(|o| (o, tr));
         }
-        terminal.map(|o| (o, tr))
+        // After a kink, a latch, a drum stop or release (the last two jump u₁ and with it the
+        // tension and the demands): what the new latches and state already meet here.
+        self.latch_passed_thresholds(true);
+        if let Some(end) = self.already_met() {
+            return Some(end);
+        }
+        self.stepper.reset(&mut self.sys, self.t, &self.yi);
+        None
     }
 
     /// Holds each latched side thruster, until the next restart, to the piece of its law
