@@ -291,8 +291,11 @@ impl Adams {
             let s: f64 = (0..self.n).map(|i| v(i).powi(2)).sum();
             (s / self.n.max(1) as f64).sqrt()
         };
-        let sc = |i: usize| tol.atol + tol.rtol * self.y[i].abs();
-        let (dy, df) = (rms(&|i| self.y[i] / sc(i)), rms(&|i| f0[i] / sc(i)));
+        let sc = |sys: &S, i: usize| tol.scale(sys, i, self.y[i], self.y[i]);
+        let (dy, df) = (
+            rms(&|i| self.y[i] / sc(sys, i)),
+            rms(&|i| f0[i] / sc(sys, i)),
+        );
         let h0 = if dy > 1e-5 && df > 1e-5 {
             (0.01 * dy / df).min(self.opts.h_max)
         } else {
@@ -304,7 +307,7 @@ impl Adams {
         sys.rhs(self.t + h0, &self.p, &mut self.yp);
         self.stats.rhs_evals += 1;
         let f0 = &self.phi[..self.n];
-        let d2 = rms(&|i| (self.yp[i] - f0[i]) / sc(i)) / h0;
+        let d2 = rms(&|i| (self.yp[i] - f0[i]) / sc(sys, i)) / h0;
         let h = if d2 > 1e-15 {
             (0.5 / d2).sqrt()
         } else {
@@ -360,11 +363,11 @@ impl Adams {
 
     /// STEP's block 2 after f(p) is in `yp`: the error estimates at orders k−2, k−1, k and
     /// the lowering test.
-    fn estimate(&mut self, h: f64) -> Estimates {
+    fn estimate<S: OdeSystem + ?Sized>(&mut self, sys: &S, h: f64) -> Estimates {
         let (n, k, tol) = (self.n, self.k, self.opts.tol);
         let (mut s2, mut s1, mut s0) = (0.0, 0.0, 0.0);
         for l in 0..n {
-            self.scale[l] = tol.atol + tol.rtol * self.y[l].abs().max(self.p[l].abs());
+            self.scale[l] = tol.scale(sys, l, self.y[l], self.p[l]);
             let inv = 1.0 / self.scale[l];
             let d = self.yp[l] - self.phi[l];
             if k >= 3 {
@@ -642,7 +645,7 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Adams {
             self.predict(h);
             sys.rhs(t_new, &self.p, &mut self.yp);
             self.stats.rhs_evals += 1;
-            let mut est = self.estimate(h);
+            let mut est = self.estimate(sys, h);
             if est.err <= 1.0 {
                 if self.correct(sys, h, t_new) {
                     self.accept(h, t_new, &est, last);

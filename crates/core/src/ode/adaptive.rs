@@ -212,7 +212,8 @@ impl<M> Adaptive<M> {
         self.scheme.start_derivative(&mut self.f0);
         let scheme = &mut self.scheme;
         initial_step(
-            |t, y, f| scheme.eval_full(sys, t, y, f),
+            sys,
+            |sys, t, y, f| scheme.eval_full(sys, t, y, f),
             self.t,
             &self.y,
             &self.f0,
@@ -333,11 +334,18 @@ impl<S: OdeSystem + ?Sized, M: RkScheme<S>> Stepper<S> for Adaptive<M> {
 // Shared numerics.
 // ---------------------------------------------------------------------------------------------
 
-/// Hairer's RMS error norm of `err` against the scale `atol + rtol*max(|y0|, |y1|)`.
-pub(super) fn error_norm(err: &[f64], y0: &[f64], y1: &[f64], tol: &Tolerances) -> f64 {
+/// Hairer's RMS error norm of `err` against the weights [`Tolerances::scale`] of the step from
+/// `y0` to `y1`.
+pub(super) fn error_norm<S: OdeSystem + ?Sized>(
+    sys: &S,
+    err: &[f64],
+    y0: &[f64],
+    y1: &[f64],
+    tol: &Tolerances,
+) -> f64 {
     let mut s = 0.0;
     for i in 0..err.len() {
-        let sk = tol.atol + tol.rtol * y0[i].abs().max(y1[i].abs());
+        let sk = tol.scale(sys, i, y0[i], y1[i]);
         let r = err[i] / sk;
         s += r * r;
     }
@@ -351,9 +359,15 @@ pub(super) fn all_finite(v: &[f64]) -> bool {
 
 /// [`error_norm`] of the error estimate `err` of the step from `y0` to `y1`, or NaN when `y1`
 /// or `err` is not finite (the driver then rejects the step as non-finite).
-pub(super) fn checked_error_norm(err: &[f64], y0: &[f64], y1: &[f64], tol: &Tolerances) -> f64 {
+pub(super) fn checked_error_norm<S: OdeSystem + ?Sized>(
+    sys: &S,
+    err: &[f64],
+    y0: &[f64],
+    y1: &[f64],
+    tol: &Tolerances,
+) -> f64 {
     if all_finite(y1) && all_finite(err) {
-        error_norm(err, y0, y1, tol)
+        error_norm(sys, err, y0, y1, tol)
     } else {
         f64::NAN
     }
@@ -418,8 +432,9 @@ pub(super) fn add_matvec(a: &[f64], x: &[f64], f: &mut [f64]) {
 /// `iord` is Hairer's IORD, the order used in the error-per-step model `err ~ h^iord` (5 for
 /// DOPRI5, 8 for DOP853, 4 for ARK4(3)). Uses one evaluation of `f`. `y1`, `f1` are scratch.
 #[allow(clippy::too_many_arguments)]
-fn initial_step<F: FnMut(f64, &[f64], &mut [f64])>(
-    mut f: F,
+fn initial_step<S: OdeSystem + ?Sized>(
+    sys: &mut S,
+    mut f: impl FnMut(&mut S, f64, &[f64], &mut [f64]),
     t0: f64,
     y0: &[f64],
     f0: &[f64],
@@ -432,7 +447,7 @@ fn initial_step<F: FnMut(f64, &[f64], &mut [f64])>(
     let n = y0.len().max(1) as f64;
     let (mut dnf, mut dny) = (0.0, 0.0);
     for i in 0..y0.len() {
-        let sk = tol.atol + tol.rtol * y0[i].abs();
+        let sk = tol.scale(sys, i, y0[i], y0[i]);
         dnf += (f0[i] / sk).powi(2);
         dny += (y0[i] / sk).powi(2);
     }
@@ -447,10 +462,10 @@ fn initial_step<F: FnMut(f64, &[f64], &mut [f64])>(
     for i in 0..y0.len() {
         y1[i] = y0[i] + h * f0[i];
     }
-    f(t0 + h, y1, f1);
+    f(sys, t0 + h, y1, f1);
     let mut der2 = 0.0;
     for i in 0..y0.len() {
-        let sk = tol.atol + tol.rtol * y0[i].abs();
+        let sk = tol.scale(sys, i, y0[i], y0[i]);
         der2 += ((f1[i] - f0[i]) / sk).powi(2);
     }
     der2 = (der2 / n).sqrt() / h;

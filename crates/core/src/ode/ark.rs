@@ -269,7 +269,7 @@ impl<Sy: SplitSystem + ?Sized> RkScheme<Sy> for Ark436Scheme {
             yn[i] = y[i] + h * sb;
             self.err[i] = h * se;
         }
-        checked_error_norm(&self.err, y, yn, &at.tol)
+        checked_error_norm(sys, &self.err, y, yn, &at.tol)
     }
 
     /// Builds the dense output and evaluates the next step's first stage at the new point.

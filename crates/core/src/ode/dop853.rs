@@ -274,11 +274,18 @@ impl Dop853Scheme {
     }
 
     /// Hairer's combined 5th/3rd-order error norm of the step from `y` to `y_new`.
-    fn error(&self, h: f64, y: &[f64], y_new: &[f64], tol: &Tolerances) -> f64 {
+    fn error<S: OdeSystem + ?Sized>(
+        &self,
+        sys: &S,
+        h: f64,
+        y: &[f64],
+        y_new: &[f64],
+        tol: &Tolerances,
+    ) -> f64 {
         let n = self.n;
         let (mut e5, mut e3) = (0.0, 0.0);
         for i in 0..n {
-            let sk = tol.atol + tol.rtol * y[i].abs().max(y_new[i].abs());
+            let sk = tol.scale(sys, i, y[i], y_new[i]);
             let (mut s5, mut bsum) = (0.0, 0.0);
             for j in 0..N_STAGES {
                 let kv = self.k[j * n + i];
@@ -343,7 +350,7 @@ impl<S: OdeSystem + ?Sized> RkScheme<S> for Dop853Scheme {
         // y_new = y + h sum b_j k_j (row 12 of A).
         self.stage_state(N_STAGES, h, at.y);
         yn.copy_from_slice(&self.y_stage);
-        let err = self.error(h, at.y, yn, &at.tol);
+        let err = self.error(sys, h, at.y, yn, &at.tol);
         if all_finite(yn) {
             err
         } else {

@@ -135,7 +135,7 @@ impl<S: OdeSystem + ?Sized> RkScheme<S> for Dopri5Scheme {
             ys[i] = h * (s + E[6] * k7[i]);
         }
         if all_finite(k7) {
-            checked_error_norm(ys, y, yn, &at.tol)
+            checked_error_norm(sys, ys, y, yn, &at.tol)
         } else {
             f64::NAN
         }

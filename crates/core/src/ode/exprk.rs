@@ -412,7 +412,7 @@ impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
         self.stages(sys, at.t, at.h, at.y);
         stats.rhs_evals += 4;
         self.solution(at.y, yn, at.h);
-        checked_error_norm(&self.err, at.y, yn, &at.tol)
+        checked_error_norm(sys, &self.err, at.y, yn, &at.tol)
     }
 
     /// Stores the dense output and evaluates the next step's N and f at the new point.

@@ -9,8 +9,12 @@
 //! # Conventions
 //! * Integration runs forward in time only (`t_stop > t`).
 //! * The error norm is Hairer's RMS norm
-//!   `sqrt(mean_i (err_i / (atol + rtol * max(|y_i|, |y_new_i|)))^2)`; a step is accepted when
-//!   it is `<= 1`.
+//!   `sqrt(mean_i (err_i / (atol + rtol * m_i))^2)`; a step is accepted when it is `<= 1`.
+//!   The magnitude `m_i` is the system's [`OdeSystem::tolerance_magnitude`] of the component
+//!   at both ends of the step, by default `max(|y_i|, |y_new_i|)`; a system whose events
+//!   measure a component from an offset (the tether end at ℓ = L) narrows it there. Every
+//!   method, its first-step estimate and its controller read it through
+//!   [`Tolerances::scale`], the one place the weights are formed.
 //! * Every buffer is allocated in the constructors (`Dopri5::new`, `Dop853::new`,
 //!   `Ark436::new`, `ExpRk43::new`, `EventLocator::new`). `reset`, `step`, `interpolate` and
 //!   `solve_until` never allocate.
@@ -48,6 +52,15 @@ pub trait OdeSystem {
     fn dim(&self) -> usize;
     /// Writes f(t, y) into `dydt` (both slices have length `dim()`).
     fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]);
+    /// The magnitude against which the relative tolerance weighs component `i` over a step
+    /// from `y0` to `y1` (the values of that component at its two ends): by default
+    /// `max(|y0|, |y1|)`, Hairer's choice. A system overrides it for a component whose
+    /// absolute error matters relative to some other reference than zero.
+    #[inline]
+    fn tolerance_magnitude(&self, i: usize, y0: f64, y1: f64) -> f64 {
+        let _ = i;
+        y0.abs().max(y1.abs())
+    }
 }
 
 /// A system split as y' = A y + N(t, y) with A CONSTANT (dim x dim, row-major), for IMEX methods.
@@ -65,6 +78,16 @@ pub struct Tolerances {
     pub rtol: f64,
     /// Absolute tolerance (in the state's units).
     pub atol: f64,
+}
+
+impl Tolerances {
+    /// The error weight `atol + rtol * m` of component `i` over a step from `y0` to `y1`, with
+    /// `m` the system's [`OdeSystem::tolerance_magnitude`]; a first-step estimate passes the
+    /// starting value twice.
+    #[inline]
+    pub fn scale<S: OdeSystem + ?Sized>(&self, sys: &S, i: usize, y0: f64, y1: f64) -> f64 {
+        self.atol + self.rtol * sys.tolerance_magnitude(i, y0, y1)
+    }
 }
 
 impl Default for Tolerances {
@@ -302,6 +325,73 @@ mod tests {
         for m in [Method::Dopri5, Method::Dop853, Method::Ark436] {
             let mut st = AnyStepper::new(m, 2, opts(tol));
             f(m, &mut st);
+        }
+    }
+
+    /// An oscillator x = c + cos t about a large offset c = 10⁴, with x's tolerance magnitude
+    /// either the default max(|y₀|, |y₁|) (≈ 10⁴) or 1 (what a system that measures x from c
+    /// would give, as `ScaledSystem` does for the length near the tether end); the velocity's
+    /// is 10⁴ in both, so that only x's weight limits the steps.
+    struct Offset {
+        osc: SplitOscillator,
+        magnitude: Option<f64>,
+    }
+
+    const OFFSET: f64 = 1e4;
+
+    impl OdeSystem for Offset {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
+            let x = [y[0] - OFFSET, y[1]];
+            self.osc.rhs(t, &x, dydt);
+        }
+        fn tolerance_magnitude(&self, i: usize, y0: f64, y1: f64) -> f64 {
+            match (i, self.magnitude) {
+                (0, Some(m)) => m,
+                (0, None) => y0.abs().max(y1.abs()),
+                _ => OFFSET,
+            }
+        }
+    }
+
+    impl SplitSystem for Offset {
+        fn linear_part(&self, a: &mut [f64]) {
+            a.fill(0.0);
+        }
+        fn nonlinear(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+            self.rhs(t, y, out);
+        }
+    }
+
+    #[test]
+    fn every_method_weighs_the_error_by_the_systems_tolerance_magnitude() {
+        // At rtol 1e-6 the default weight of x is ~1e-2 (rtol·10⁴), the system's magnitude 1
+        // makes it 1e-6. Each method (error norm, first step, Adams' order estimates) must
+        // read it: more steps and a smaller error at t = 20 (a method that ignored it would
+        // take the same steps).
+        let methods = [Method::Dopri5, Method::Dop853, Method::Ark436, Method::ExpRk43, Method::Adams];
+        for m in methods {
+            let run = |magnitude: Option<f64>| {
+                let mut sys = Offset {
+                    osc: SplitOscillator::new(1.0, 0.5),
+                    magnitude,
+                };
+                let mut st = AnyStepper::new(m, 2, StepperOptions::with_tol(1e-6, 1e-9));
+                let y0 = sys.osc.y0();
+                st.reset(&mut sys, 0.0, &[y0[0] + OFFSET, y0[1]]);
+                while Stepper::<Offset>::t(&st) < 20.0 {
+                    st.step(&mut sys, 20.0).unwrap();
+                }
+                let mut exact = [0.0; 2];
+                sys.osc.exact(20.0, &mut exact);
+                let err = (Stepper::<Offset>::y(&st)[0] - OFFSET - exact[0]).abs();
+                (Stepper::<Offset>::stats(&st).steps, err)
+            };
+            let ((n_default, e_default), (n_narrow, e_narrow)) = (run(None), run(Some(1.0)));
+            assert!(n_narrow > 2 * n_default, "{m:?}: steps {n_narrow} vs {n_default}");
+            assert!(e_narrow < 1e-2 * e_default, "{m:?}: error {e_narrow:e} vs {e_default:e}");
         }
     }
 

@@ -159,6 +159,22 @@ impl OdeSystem for ScaledSystem<'_> {
             dydt[i] = self.dyp[i] / self.scale[i];
         }
     }
+
+    /// The deployed length ℓ is weighed against its distance to the nearer of its two event
+    /// levels, min(ℓ, L − ℓ), at the end of the step where that is larger: the tether-end event
+    /// (g = L − ℓ) and the brake that acts there need ℓ's absolute error small against L − ℓ,
+    /// which rtol·ℓ (≈ 1 m at rtol 1e-5, ℓ ≈ 100 km) is not (docs/model.md §7, "The length's
+    /// error weight"). Every other component keeps Hairer's max(|y₀|, |y₁|).
+    #[inline]
+    fn tolerance_magnitude(&self, i: usize, y0: f64, y1: f64) -> f64 {
+        if i == self.model.layout().length() {
+            let full = self.model.params.tether.length_m;
+            let near = |l: f64| l.abs().min((full - l).abs());
+            near(y0).max(near(y1))
+        } else {
+            y0.abs().max(y1.abs())
+        }
+    }
 }
 
 impl SplitSystem for ScaledSystem<'_> {
