@@ -638,3 +638,46 @@ fn a_latch_that_steps_the_tension_past_zero_is_a_slack_there() {
     assert_eq!(s.slack_time_s, Some(latch));
     assert!(s.end_time_s > latch && s.min_tension_n < -20.0, "{}", s.min_tension_n);
 }
+
+/// Robustness cases 255 and 277 (their Sobol' points): the exit tension falls from ~200 N to
+/// zero within seconds after a brake release (255) or dips below zero and back inside one
+/// 9.5 s step (277). exprk43's steps there are long enough that the locator's probes (start,
+/// midpoint, end) all show a positive tension; the tracker's dip search (277) and the
+/// locator's refinement next to a sampled minimum (255) find the slack, where the default
+/// finds it: before both, exprk43 ended these runs `completed` with tensions of −1 N and
+/// −40 N on the way.
+fn fast_tension_dips() -> [(Params, f64, f64); 2] {
+    let mut p255 = Params::paper_thrust();
+    p255.control.retrieval_rate_per_s = 0.000127;
+    p255.environment.density_scale = 1.7292346303700472;
+    p255.initial.alpha_rad = 0.35429089723620566;
+    p255.initial.beta_rad = 0.2472172729903832;
+    p255.tether.damping_pa_s = 11799711902.85869;
+    p255.tether.elastic_modulus_pa = 59211903719.69715;
+    let mut p277 = Params::paper_thrust();
+    p277.control.retrieval_rate_per_s = 0.000127;
+    p277.environment.density_scale = 7.522543778421823;
+    p277.initial.alpha_rad = 0.3275718504795805;
+    p277.initial.beta_rad = 0.058012808789499104;
+    p277.tether.damping_pa_s = 118192814.98901546;
+    p277.tether.elastic_modulus_pa = 125180880373.8095;
+    [(p255, 1e-5, 1e-7), (p277, 1e-6, 1e-8)]
+}
+
+#[test]
+fn slack_inside_a_long_step_is_found_as_by_the_default() {
+    for (p, rtol, atol) in fast_tension_dips() {
+        let (reference, _) = run_summary(&p, None);
+        assert_eq!(reference.outcome, Outcome::Slack);
+        let mut long = p.clone();
+        long.solver.method = Method::ExpRk43;
+        long.solver.rtol = rtol;
+        long.solver.atol = atol;
+        let (s, _) = run_summary(&long, None);
+        assert_eq!(s.outcome, Outcome::Slack, "min tension {} N", s.min_tension_n);
+        // The two methods' trajectories differ by their own errors (exprk43 at this rtol:
+        // about 0.02 s in the event times of these brake phases).
+        let (t, t_ref) = (s.slack_time_s.unwrap(), reference.slack_time_s.unwrap());
+        assert!((t - t_ref).abs() < 0.1, "slack at {t} s vs {t_ref} s");
+    }
+}

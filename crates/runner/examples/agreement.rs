@@ -10,6 +10,11 @@
 //! cargo run --release -p tether-runner --example agreement -- studies/robustness.toml \
 //!     --cases 1000 --a solver.rtol=1e-6 --b solver.rtol=1e-12 [--json]
 //! ```
+//!
+//! With `--row LABEL k=v,k=v` (repeatable) instead of `--a`, the reference `--b` is run once
+//! and a Markdown table compares every row with it, with each row's right-hand-side
+//! evaluations over the cases and their ratio to the first row's (docs/model.md §7 is
+//! generated this way).
 
 use anyhow::{bail, Context, Result};
 use rayon::prelude::*;
@@ -22,6 +27,7 @@ struct Args {
     cases: u64,
     a: Vec<(String, String)>,
     b: Vec<(String, String)>,
+    rows: Vec<(String, Vec<(String, String)>)>,
     json: bool,
 }
 
@@ -32,6 +38,7 @@ fn parse_args() -> Result<Args> {
         cases: 1000,
         a: Vec::new(),
         b: Vec::new(),
+        rows: Vec::new(),
         json: false,
     };
     while let Some(w) = it.next() {
@@ -44,6 +51,18 @@ fn parse_args() -> Result<Args> {
                     .with_context(|| format!("{w} {kv}: expected key=value"))?;
                 let side = if w == "--a" { &mut args.a } else { &mut args.b };
                 side.push((k.trim().to_string(), v.trim().to_string()));
+            }
+            "--row" => {
+                let label = it.next().context("--row LABEL k=v,k=v")?;
+                let list = it.next().context("--row LABEL k=v,k=v")?;
+                let mut kvs = Vec::new();
+                for kv in list.split(',').filter(|kv| !kv.trim().is_empty()) {
+                    let (k, v) = kv
+                        .split_once('=')
+                        .with_context(|| format!("--row {label}: {kv}: expected key=value"))?;
+                    kvs.push((k.trim().to_string(), v.trim().to_string()));
+                }
+                args.rows.push((label, kvs));
             }
             "--json" => args.json = true,
             s if args.spec.is_empty() && !s.starts_with("--") => args.spec = s.to_string(),
@@ -108,60 +127,119 @@ fn rel(a: f64, b: f64) -> f64 {
     }
 }
 
-fn main() -> Result<()> {
-    let args = parse_args()?;
-    let (sa, sb) = (
-        study_with(&args.spec, &args.a)?,
-        study_with(&args.spec, &args.b)?,
-    );
-    let n = args.cases.min(sa.total());
-    let (ra, rb) = (run_all(&sa, n), run_all(&sb, n));
-    let mut differ = Vec::new();
-    let (mut d_time, mut d_impulse, mut compared) = (0.0_f64, 0.0_f64, 0_u64);
-    // The cases with the largest differences, and how many differ by more than 1e-4.
-    let (mut worst_time, mut worst_impulse, mut over_time, mut over_impulse) = (0, 0, 0, 0);
-    for (x, y) in ra.iter().zip(&rb) {
+/// How one setting's cases compare with the reference's.
+struct Agreement {
+    differ: Vec<(u64, &'static str, &'static str)>,
+    compared: u64,
+    d_time: f64,
+    worst_time: u64,
+    d_impulse: f64,
+    worst_impulse: u64,
+    over_time: u64,
+    over_impulse: u64,
+    /// Right-hand-side evaluations of the setting over all its cases.
+    rhs_evals: u64,
+}
+
+fn compare(ra: &[CaseResult], rb: &[CaseResult]) -> Agreement {
+    let mut g = Agreement {
+        differ: Vec::new(),
+        compared: 0,
+        d_time: 0.0,
+        worst_time: 0,
+        d_impulse: 0.0,
+        worst_impulse: 0,
+        over_time: 0,
+        over_impulse: 0,
+        rhs_evals: 0,
+    };
+    for (x, y) in ra.iter().zip(rb) {
+        g.rhs_evals += x.row.summary.as_ref().map_or(0, |s| s.rhs_evals);
         let (oa, ob) = (x.row.outcome(), y.row.outcome());
         if oa != ob {
-            differ.push((x.row.case_id, oa, ob));
+            g.differ.push((x.row.case_id, oa, ob));
             continue;
         }
         let (Some(p), Some(q)) = (&x.row.summary, &y.row.summary) else {
             continue;
         };
-        compared += 1;
+        g.compared += 1;
         let time = |s: &tether_core::Summary| s.retrieval_time_s.or(s.slack_time_s);
         let id = x.row.case_id;
         if let (Some(t1), Some(t2)) = (time(p), time(q)) {
             let d = rel(t1, t2);
-            over_time += u64::from(d > OVER);
-            if d > d_time {
-                (d_time, worst_time) = (d, id);
+            g.over_time += u64::from(d > OVER);
+            if d > g.d_time {
+                (g.d_time, g.worst_time) = (d, id);
             }
         }
         let d = rel(p.total_impulse_n_s, q.total_impulse_n_s);
-        over_impulse += u64::from(d > OVER);
-        if d > d_impulse {
-            (d_impulse, worst_impulse) = (d, id);
+        g.over_impulse += u64::from(d > OVER);
+        if d > g.d_impulse {
+            (g.d_impulse, g.worst_impulse) = (d, id);
         }
     }
-    let side = |o: &[(String, String)]| {
-        o.iter()
-            .map(|(k, v)| format!("{k}={v}"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
+    g
+}
+
+fn side(o: &[(String, String)]) -> String {
+    o.iter()
+        .map(|(k, v)| format!("{k}={v}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The Markdown table of `--row` settings against the reference.
+fn table(args: &Args) -> Result<()> {
+    let sb = study_with(&args.spec, &args.b)?;
+    let n = args.cases.min(sb.total());
+    let rb = run_all(&sb, n);
+    println!("| setting | RHS evaluations | ratio to the first row | outcomes changed | cases off by > 1e-4 in time / impulse | largest time difference | largest impulse difference |");
+    println!("|---|---|---|---|---|---|---|");
+    let mut first = None;
+    for (label, kvs) in &args.rows {
+        let sa = study_with(&args.spec, kvs)?;
+        let g = compare(&run_all(&sa, n), &rb);
+        let base = *first.get_or_insert(g.rhs_evals);
+        println!(
+            "| {label} | {} | {:.2} | {} | {} / {} | {:.1e} (case {}) | {:.1e} (case {}) |",
+            g.rhs_evals,
+            base as f64 / g.rhs_evals.max(1) as f64,
+            g.differ.len(),
+            g.over_time,
+            g.over_impulse,
+            g.d_time,
+            g.worst_time,
+            g.d_impulse,
+            g.worst_impulse
+        );
+    }
+    Ok(())
+}
+
+fn main() -> Result<()> {
+    let args = parse_args()?;
+    if !args.rows.is_empty() {
+        return table(&args);
+    }
+    let (sa, sb) = (
+        study_with(&args.spec, &args.a)?,
+        study_with(&args.spec, &args.b)?,
+    );
+    let n = args.cases.min(sa.total());
+    let g = compare(&run_all(&sa, n), &run_all(&sb, n));
     if args.json {
-        let ids: Vec<u64> = differ.iter().map(|d| d.0).collect();
+        let ids: Vec<u64> = g.differ.iter().map(|d| d.0).collect();
         println!(
             "{}",
             serde_json::json!({
                 "spec": args.spec, "cases": n, "a": side(&args.a), "b": side(&args.b),
-                "outcome_disagreements": differ.len(), "disagreeing_case_ids": ids,
-                "agreeing_compared": compared,
-                "max_rel_diff_time": d_time, "max_rel_diff_impulse": d_impulse,
-                "worst_case_time": worst_time, "worst_case_impulse": worst_impulse,
-                "cases_over_1e-4_time": over_time, "cases_over_1e-4_impulse": over_impulse,
+                "outcome_disagreements": g.differ.len(), "disagreeing_case_ids": ids,
+                "agreeing_compared": g.compared,
+                "max_rel_diff_time": g.d_time, "max_rel_diff_impulse": g.d_impulse,
+                "worst_case_time": g.worst_time, "worst_case_impulse": g.worst_impulse,
+                "cases_over_1e-4_time": g.over_time, "cases_over_1e-4_impulse": g.over_impulse,
+                "rhs_evals": g.rhs_evals,
             })
         );
     } else {
@@ -171,15 +249,17 @@ fn main() -> Result<()> {
             side(&args.a),
             side(&args.b)
         );
-        println!("outcome disagreements: {}", differ.len());
-        for (id, oa, ob) in &differ {
+        println!("outcome disagreements: {}", g.differ.len());
+        for (id, oa, ob) in &g.differ {
             println!("  case {id}: {oa} vs {ob}");
         }
         println!(
-            "over {compared} agreeing cases: max relative difference {d_time:.2e} in retrieval/slack time (case {worst_time}), {d_impulse:.2e} in total impulse (case {worst_impulse})"
+            "over {} agreeing cases: max relative difference {:.2e} in retrieval/slack time (case {}), {:.2e} in total impulse (case {})",
+            g.compared, g.d_time, g.worst_time, g.d_impulse, g.worst_impulse
         );
         println!(
-            "cases differing by more than {OVER:.0e}: {over_time} in time, {over_impulse} in total impulse"
+            "cases differing by more than {OVER:.0e}: {} in time, {} in total impulse; {} RHS evaluations in a",
+            g.over_time, g.over_impulse, g.rhs_evals
         );
     }
     Ok(())

@@ -10,9 +10,13 @@
 //!
 //! Per accepted step `[t_prev, t]` the locator evaluates the event functions at the step's
 //! midpoint and at its end ([`Probe::StepMid`], [`Probe::StepEnd`]); with the values at the
-//! start of the step ([`Probe::Start`]) that gives two sub-intervals. For each event in index
-//! order, the first sub-interval whose end values cross in the event's direction is the
-//! bracket; an event whose bracket starts at or after an earlier event's root is skipped; the
+//! start of the step ([`Probe::Start`]) that gives two sub-intervals. The handler may add one
+//! more point inside the step ([`EventHandler::interior_probe`], [`Probe::Interior`]): where
+//! its own search found an event function past its zero between probes that do not show it
+//! (a dip that crosses and recrosses within half a step), and the locator refines where a
+//! dip is plausible ([`EventLocator::solve_until`], [`Direction::may_hide_crossing`]). For
+//! each event in index order, the first sub-interval whose end values cross in the event's
+//! direction is the bracket; an event whose bracket starts at or after an earlier event's root is skipped; the
 //! others are located by [`root::illinois`] to `t_tol` ([`Probe::Search`] evaluations) and the
 //! earliest root wins. A root is returned on the far side of its crossing.
 //!
@@ -51,6 +55,23 @@ impl Direction {
             Direction::FallingOrLeavingZero => falling || (g0 == 0.0 && g1 < 0.0),
         }
     }
+
+    /// True when a function with values `g0`, `g1` at two neighbouring probe points, both on
+    /// the side it leaves when it crosses in this direction, changes between them by more
+    /// than its distance to zero at the nearer one: a dip through zero and back next to that
+    /// point is then as large as the change itself. The locator probes the midpoint of such a
+    /// pair when the nearer point is also where the function turned back from zero (a sampled
+    /// minimum of |g|, see [`EventLocator::solve_until`]).
+    pub fn may_hide_crossing(self, g0: f64, g1: f64) -> bool {
+        let above = g0 > 0.0 && g1 > 0.0;
+        let below = g0 < 0.0 && g1 < 0.0;
+        let leaves_side = match self {
+            Direction::Rising => below,
+            Direction::Falling | Direction::FallingOrLeavingZero => above,
+            Direction::Either => above || below,
+        };
+        leaves_side && g0.abs().min(g1.abs()) < (g1 - g0).abs()
+    }
 }
 
 /// Why [`solve_until`] returned.
@@ -85,6 +106,10 @@ pub enum Probe {
     StepEnd,
     /// An iterate of the root finder (interpolated).
     Search,
+    /// A point inside the step added to the midpoint: the one the handler asked for
+    /// ([`EventHandler::interior_probe`]) or one of the locator's refinements
+    /// ([`Direction::may_hide_crossing`]); interpolated.
+    Interior,
 }
 
 /// The part of an accepted step the per-step hook is told about.
@@ -112,6 +137,22 @@ pub trait EventHandler<S: OdeSystem + ?Sized> {
     fn before_step(&mut self) -> ControlFlow<()> {
         ControlFlow::Continue(())
     }
+    /// Called after the midpoint and end probes of each searched span `[t_lo, t_hi]`, before
+    /// its crossings are looked for: a time strictly inside the span where the handler's own
+    /// search found an event function past its zero although the probes do not show it (a
+    /// dip that crosses and recrosses between two probes), or `None`. The locator evaluates
+    /// the event functions there as one more probe point. `stepper.interpolate` is valid on
+    /// the span. The default asks for none.
+    fn interior_probe<St: Stepper<S> + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        stepper: &St,
+        t_lo: f64,
+        t_hi: f64,
+    ) -> Option<f64> {
+        let _ = (sys, stepper, t_lo, t_hi);
+        None
+    }
     /// Called after the search of each accepted step (or of the rest of one), before an event
     /// in it is returned; `stepper.interpolate` is valid on the span. The default does nothing.
     fn after_step<St: Stepper<S> + ?Sized>(&mut self, sys: &mut S, stepper: &St, span: StepSpan) {
@@ -133,6 +174,14 @@ pub struct EventLocator {
     g_start: Vec<f64>,
     g_mid: Vec<f64>,
     g_end: Vec<f64>,
+    /// Values at the added interior points ([`Probe::Interior`]), [`MAX_ADDED`] slots.
+    g_added: Vec<f64>,
+    /// Slots of `g_added` in use in the current span.
+    n_added: usize,
+    /// Per event function: whether |g| fell over the last sub-interval of the previous
+    /// searched span (so that its end, the next span's start, may be where g turned back from
+    /// zero); false after a restart.
+    approach: Vec<bool>,
     g_tmp: Vec<f64>,
     y_tmp: Vec<f64>,
     /// Time at which `g_start` was set by `restart`, until the next search uses it.
@@ -149,6 +198,9 @@ impl EventLocator {
             g_start: vec![0.0; n_events],
             g_mid: vec![0.0; n_events],
             g_end: vec![0.0; n_events],
+            g_added: vec![0.0; MAX_ADDED * n_events],
+            n_added: 0,
+            approach: vec![false; n_events],
             g_tmp: vec![0.0; n_events],
             y_tmp: vec![0.0; dim],
             start_t: None,
@@ -177,6 +229,7 @@ impl EventLocator {
         H: EventHandler<S> + ?Sized,
     {
         handler.values(sys, Probe::Start, t, y, &mut self.g_start);
+        self.approach.fill(false);
         self.start_t = Some(t);
     }
 
@@ -186,9 +239,14 @@ impl EventLocator {
     ///
     /// * Crossings are detected by sign changes between the probe points of each accepted
     ///   step (a zero at the starting point counts only for
-    ///   [`Direction::FallingOrLeavingZero`]); two crossings of the same function within one
-    ///   half step cancel and are missed, so keep `h_max` below the shortest expected sign
-    ///   interval. If several functions cross in one step, the earliest root is returned.
+    ///   [`Direction::FallingOrLeavingZero`]). Two crossings of the same function between
+    ///   two probe points cancel; the locator adds points where that is plausible (the
+    ///   handler's [`EventHandler::interior_probe`], and at a sampled minimum of |g| next to
+    ///   which g changes by more than its distance to zero, the vertex of the parabola
+    ///   through it and its neighbours, up to [`MAX_ADDED`] points per step), but a dip
+    ///   narrower than the probe spacing elsewhere is still missed, so keep `h_max` below the
+    ///   shortest expected sign interval. If several functions cross in one step, the
+    ///   earliest root is returned.
     /// * The stepper is left at the end of the step containing the root, so
     ///   `interpolate(t_root)` is valid.
     ///
@@ -302,7 +360,22 @@ impl EventLocator {
         stepper.interpolate(t_mid, &mut self.y_tmp);
         handler.values(sys, Probe::StepMid, t_mid, &self.y_tmp, &mut self.g_mid);
         handler.values(sys, Probe::StepEnd, t_hi, stepper.y(), &mut self.g_end);
-        let first = self.earliest_root(stepper, sys, t_tol, handler, [t_lo, t_mid, t_hi]);
+        self.n_added = 0;
+        let mut probes = Probes::new(&[(t_lo, Slot::Start), (t_mid, Slot::Mid), (t_hi, Slot::End)]);
+        let interior = handler
+            .interior_probe(sys, stepper, t_lo, t_hi)
+            .filter(|&tx| tx > t_lo && tx < t_hi && tx != t_mid);
+        if let Some(tx) = interior {
+            let at = if tx < t_mid { 1 } else { 2 };
+            self.probe_added(stepper, sys, handler, &mut probes, at, tx);
+        }
+        self.refine(stepper, sys, t_tol, handler, &mut probes);
+        let first = self.earliest_root(stepper, sys, t_tol, handler, &probes);
+        let pts = probes.points();
+        let (s0, s1) = (pts[pts.len() - 2].1, pts[pts.len() - 1].1);
+        for k in 0..self.n_events {
+            self.approach[k] = self.values_at(s1)[k].abs() < self.values_at(s0)[k].abs();
+        }
         let span = StepSpan {
             t_start: t_lo,
             t_end: t_hi,
@@ -315,51 +388,211 @@ impl EventLocator {
         Some(StopReason::RootFound { index, t })
     }
 
-    /// The earliest crossing over the two sub-intervals between the probe times `pts`, whose
-    /// values are in `g_start`, `g_mid` and `g_end`.
+    /// Evaluates the event functions at `t` (interpolated) into the next free added slot and
+    /// inserts the point at position `at` of `probes`.
+    fn probe_added<S, St, H>(
+        &mut self,
+        stepper: &St,
+        sys: &mut S,
+        handler: &mut H,
+        probes: &mut Probes,
+        at: usize,
+        t: f64,
+    ) where
+        S: OdeSystem + ?Sized,
+        St: Stepper<S> + ?Sized,
+        H: EventHandler<S> + ?Sized,
+    {
+        let i = self.n_added;
+        self.n_added += 1;
+        let n = self.n_events;
+        stepper.interpolate(t, &mut self.y_tmp);
+        let g = &mut self.g_added[i * n..(i + 1) * n];
+        handler.values(sys, Probe::Interior, t, &self.y_tmp, g);
+        probes.insert(at, (t, Slot::Added(i)));
+    }
+
+    /// Adds probe points where some event function may cross and come back unseen, earliest
+    /// first: at a sampled minimum of |g_k| (a probe point whose neighbours are farther from
+    /// zero; the span's start when g_k was approaching zero at the end of the previous span,
+    /// `approach`; the span's end always) next to which g_k changes by more than its distance
+    /// to zero ([`Direction::may_hide_crossing`]), the next probe goes to the vertex of the
+    /// parabola through that point and its neighbours (where a smooth dip has its bottom),
+    /// or to the midpoint towards the nearer neighbour at the span's ends. Stops when no point
+    /// is suspect before the first sub-interval that shows a crossing, or [`MAX_ADDED`]
+    /// points are in use. No probe closer than `t_tol` to an existing one.
+    fn refine<S, St, H>(
+        &mut self,
+        stepper: &St,
+        sys: &mut S,
+        t_tol: f64,
+        handler: &mut H,
+        probes: &mut Probes,
+    ) where
+        S: OdeSystem + ?Sized,
+        St: Stepper<S> + ?Sized,
+        H: EventHandler<S> + ?Sized,
+    {
+        while self.n_added < MAX_ADDED {
+            let Some(t) = self.next_refinement(handler.directions(), probes, t_tol) else {
+                return;
+            };
+            let at = probes.points().iter().position(|p| p.0 > t).unwrap_or(probes.len);
+            self.probe_added(stepper, sys, handler, probes, at, t);
+        }
+    }
+
+    /// The earliest refinement point of [`Self::refine`], if any.
+    fn next_refinement(&self, dirs: &[Direction], probes: &Probes, t_tol: f64) -> Option<f64> {
+        let pts = probes.points();
+        let last = pts.len() - 1;
+        // Nothing after the end of the first sub-interval that shows a crossing matters.
+        let horizon = (0..last)
+            .find(|&w| {
+                let (ga, gb) = (self.values_at(pts[w].1), self.values_at(pts[w + 1].1));
+                (0..self.n_events).any(|k| dirs[k].crossed(ga[k], gb[k]))
+            })
+            .map_or(pts[last].0, |w| pts[w + 1].0);
+        let mut best: Option<f64> = None;
+        for k in 0..self.n_events {
+            let g = |j: usize| self.values_at(pts[j].1)[k];
+            for i in 0..=last {
+                let before = if i == 0 { self.approach[k] } else { g(i - 1).abs() > g(i).abs() };
+                let after = i == last || g(i + 1).abs() > g(i).abs();
+                let hides = |j: usize| dirs[k].may_hide_crossing(g(i), g(j));
+                let suspect = (i > 0 && hides(i - 1)) || (i < last && hides(i + 1));
+                if !(before && after && suspect) {
+                    continue;
+                }
+                let t = if i > 0 && i < last {
+                    let (t0, t1, t2) = (pts[i - 1].0, pts[i].0, pts[i + 1].0);
+                    parabola_vertex([t0, t1, t2], [g(i - 1), g(i), g(i + 1)].map(f64::abs))
+                        .filter(|v| *v > t0 && *v < t2)
+                        .unwrap_or(0.5 * (t1 + if g(i - 1).abs() < g(i + 1).abs() { t0 } else { t2 }))
+                } else if i == 0 {
+                    0.5 * (pts[0].0 + pts[1].0)
+                } else {
+                    0.5 * (pts[last - 1].0 + pts[last].0)
+                };
+                let clear = pts.iter().all(|p| (p.0 - t).abs() > t_tol);
+                if clear && t < horizon && best.is_none_or(|b| t < b) {
+                    best = Some(t);
+                }
+            }
+        }
+        best
+    }
+
+    /// The values of the probe point `slot`.
+    fn values_at(&self, slot: Slot) -> &[f64] {
+        let n = self.n_events;
+        match slot {
+            Slot::Start => &self.g_start,
+            Slot::Mid => &self.g_mid,
+            Slot::Added(i) => &self.g_added[i * n..(i + 1) * n],
+            Slot::End => &self.g_end,
+        }
+    }
+
+    /// The earliest crossing over the sub-intervals between the probe points `probes`.
     fn earliest_root<S, St, H>(
         &mut self,
         stepper: &St,
         sys: &mut S,
         t_tol: f64,
         handler: &mut H,
-        pts: [f64; 3],
+        probes: &Probes,
     ) -> Option<(usize, f64)>
     where
         S: OdeSystem + ?Sized,
         St: Stepper<S> + ?Sized,
         H: EventHandler<S> + ?Sized,
     {
+        let pts = probes.points();
+        let crossed_in = |loc: &Self, k: usize, dir: Direction| {
+            (0..pts.len() - 1).find(|&w| {
+                let g0 = loc.values_at(pts[w].1)[k];
+                dir.crossed(g0, loc.values_at(pts[w + 1].1)[k])
+            })
+        };
         // Most steps have no crossing at all: one pass over the values says so cheaply.
-        let any = (handler.directions().iter())
-            .zip(self.g_start.iter().zip(&self.g_mid).zip(&self.g_end))
-            .any(|(d, ((&g0, &g1), &g2))| d.crossed(g0, g1) || d.crossed(g1, g2));
-        if !any {
+        let directions = handler.directions();
+        if !(0..self.n_events).any(|k| crossed_in(self, k, directions[k]).is_some()) {
             return None;
         }
         let mut first: Option<(usize, f64)> = None;
         for k in 0..self.n_events {
             let dir = handler.directions()[k];
-            let g = [self.g_start[k], self.g_mid[k], self.g_end[k]];
-            let Some(w) = (0..2).find(|&w| dir.crossed(g[w], g[w + 1])) else {
+            let Some(w) = crossed_in(self, k, dir) else {
                 continue;
             };
-            let (lo, hi) = (pts[w], pts[w + 1]);
+            let ((lo, s_lo), (hi, s_hi)) = (pts[w], pts[w + 1]);
             if first.is_some_and(|(_, tf)| tf <= lo) {
                 continue;
             }
+            let (g_lo, g_hi) = (self.values_at(s_lo)[k], self.values_at(s_hi)[k]);
             let (y_tmp, g_tmp) = (&mut self.y_tmp, &mut self.g_tmp);
             let f = |tau: f64| {
                 stepper.interpolate(tau, y_tmp);
                 handler.values(sys, Probe::Search, tau, y_tmp, g_tmp);
                 g_tmp[k]
             };
-            let root = root::illinois(f, lo, g[w], hi, g[w + 1], t_tol);
+            let root = root::illinois(f, lo, g_lo, hi, g_hi, t_tol);
             if first.is_none_or(|(_, tf)| root < tf) {
                 first = Some((k, root));
             }
         }
         first
+    }
+}
+
+/// The time of the vertex of the parabola through `(t[j], g[j])`, if it opens upwards.
+fn parabola_vertex(t: [f64; 3], g: [f64; 3]) -> Option<f64> {
+    let d01 = (g[1] - g[0]) / (t[1] - t[0]);
+    let d12 = (g[2] - g[1]) / (t[2] - t[1]);
+    let curvature = (d12 - d01) / (t[2] - t[0]);
+    (curvature > 0.0).then(|| 0.5 * (t[0] + t[1]) - 0.5 * d01 / curvature)
+}
+
+/// Interior points the locator may add to a span besides its midpoint: the handler's
+/// ([`EventHandler::interior_probe`]) and the refinements ([`EventLocator::refine`]).
+pub const MAX_ADDED: usize = 5;
+
+/// Which buffer of the locator holds a probe point's event values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Slot {
+    Start,
+    Mid,
+    Added(usize),
+    End,
+}
+
+/// The probe points of one searched span in time order (start, midpoint, end and up to
+/// [`MAX_ADDED`] added points).
+struct Probes {
+    pts: [(f64, Slot); 3 + MAX_ADDED],
+    len: usize,
+}
+
+impl Probes {
+    fn new(points: &[(f64, Slot)]) -> Self {
+        let mut pts = [(0.0, Slot::Start); 3 + MAX_ADDED];
+        pts[..points.len()].copy_from_slice(points);
+        Probes {
+            pts,
+            len: points.len(),
+        }
+    }
+
+    fn points(&self) -> &[(f64, Slot)] {
+        &self.pts[..self.len]
+    }
+
+    /// Inserts `p` at position `at` (the caller keeps the times in order).
+    fn insert(&mut self, at: usize, p: (f64, Slot)) {
+        self.pts.copy_within(at..self.len, at + 1);
+        self.pts[at] = p;
+        self.len += 1;
     }
 }
 
@@ -551,7 +784,9 @@ mod tests {
             if i + 1 < steps {
                 continue;
             }
-            assert!(h.probes[k..].iter().all(|p| p.0 == Probe::Search));
+            // Refinement probes may come before the root finder's iterates.
+            let rest = &h.probes[k..];
+            assert!(rest.iter().all(|p| matches!(p.0, Probe::Search | Probe::Interior)));
             assert!(h.probes.len() > k, "the root was located by iteration");
         }
     }
@@ -630,5 +865,93 @@ mod tests {
         );
         // The next impact was found by continuing in the step of the apex.
         assert_eq!(Stepper::<FreeFall>::stats(&st).steps, steps_at_apex);
+    }
+
+    #[test]
+    fn may_hide_crossing_needs_the_leaving_side_and_a_change_larger_than_the_distance() {
+        use Direction::*;
+        // (g0, g1) -> [Rising, Falling, Either, FallingOrLeavingZero]
+        let table = [
+            ((0.5, 2.0), [false, true, true, true]),
+            ((2.0, 0.5), [false, true, true, true]),
+            ((2.0, 3.0), [false, false, false, false]),
+            ((-0.5, -2.0), [true, false, true, false]),
+            ((-2.0, -3.0), [false, false, false, false]),
+            ((-0.5, 2.0), [false, false, false, false]),
+            ((0.0, 2.0), [false, false, false, false]),
+        ];
+        for ((g0, g1), want) in table {
+            let got = [Rising, Falling, Either, FallingOrLeavingZero]
+                .map(|d| d.may_hide_crossing(g0, g1));
+            assert_eq!(got, want, "({g0}, {g1})");
+        }
+    }
+
+    /// g(t) = (t − 3)² − 1/4 over one 10 s step of a free fall (quadratic, so Dop853 takes it
+    /// whole): positive at the probes t = 0, 5, 10 (8.75, 3.75, 48.75) but below zero on
+    /// (2.5, 3.5). The midpoint is a sampled minimum of |g| and g changes by more than 3.75
+    /// next to it, so the locator probes t = 2.5 and finds the first root, exactly there.
+    #[test]
+    fn a_dip_through_zero_between_the_probes_is_found_next_to_a_sampled_minimum() {
+        let mut sys = FreeFall::new(9.81, 1e6);
+        let mut opts = StepperOptions::with_tol(1e-10, 1e-10);
+        opts.h_init = Some(10.0);
+        let mut st = Dop853::new(2, opts);
+        let y0 = sys.y0();
+        st.reset(&mut sys, 0.0, &y0);
+        let mut loc = EventLocator::new(2, 1);
+        let dip = |_: &mut FreeFall, t: f64, _: &[f64], g: &mut [f64]| {
+            g[0] = (t - 3.0).powi(2) - 0.25;
+        };
+        let r = solve_until(&mut st, &mut sys, 10.0, &[Direction::Falling], 1e-12, dip, &mut loc);
+        match r.unwrap() {
+            StopReason::RootFound { index: 0, t } => assert!((t - 2.5).abs() < 1e-12, "{t}"),
+            other => panic!("the dip was missed: {other:?}"),
+        }
+        assert_eq!(Stepper::<FreeFall>::stats(&st).steps, 1);
+    }
+
+    /// The same dip moved off the sampled minimum: g(t) = (t − 7)² − 1/4 is 48.75, 3.75, 8.75
+    /// at the probes, the midpoint is again the sampled minimum, and the root at 6.5 is found.
+    /// A function moving away from zero (g = t + 1e-3, its start nearest zero but not a
+    /// sampled minimum after a restart) adds no probe.
+    #[test]
+    fn refinement_follows_the_sampled_minimum_and_spares_departures() {
+        struct Count {
+            interior: u32,
+            shift: f64,
+        }
+        impl EventHandler<FreeFall> for Count {
+            fn directions(&self) -> &[Direction] {
+                &[Direction::Falling, Direction::Falling]
+            }
+            fn values(&mut self, _: &mut FreeFall, at: Probe, t: f64, _: &[f64], g: &mut [f64]) {
+                self.interior += u32::from(at == Probe::Interior);
+                g[0] = (t - self.shift).powi(2) - 0.25;
+                g[1] = t + 1e-3;
+            }
+        }
+        for (shift, root) in [(7.0, 6.5), (30.0, f64::NAN)] {
+            let mut sys = FreeFall::new(9.81, 1e6);
+            let mut opts = StepperOptions::with_tol(1e-10, 1e-10);
+            opts.h_init = Some(10.0);
+            let mut st = Dop853::new(2, opts);
+            let y0 = sys.y0();
+            st.reset(&mut sys, 0.0, &y0);
+            let mut loc = EventLocator::new(2, 2);
+            let mut h = Count { interior: 0, shift };
+            loc.restart(&mut sys, &mut h, 0.0, &y0);
+            let r = loc.solve_until(&mut st, &mut sys, 10.0, 1e-12, &mut h).unwrap();
+            if root.is_nan() {
+                // (t − 30)² − 1/4 falls from 899.75 to 399.75: no sampled minimum inside.
+                assert_eq!(r, StopReason::TstopReached);
+                assert_eq!(h.interior, 0, "no probe for a departure from zero");
+            } else {
+                match r {
+                    StopReason::RootFound { index: 0, t } => assert!((t - root).abs() < 1e-12),
+                    other => panic!("{other:?}"),
+                }
+            }
+        }
     }
 }

@@ -7,7 +7,7 @@
 //! model's right-hand side and are evaluated at the step midpoint (one evaluation per accepted
 //! step), and where the parabola through a step's start, midpoint and end tensions has a new
 //! lowest vertex inside the step, the dip is located by golden-section search on the dense
-//! output (`tracker.rs`, `refine_tension_dip`). tests/paper.rs compares the paper cases'
+//! output (`tracker.rs`, `search_tension_dip`). tests/paper.rs compares the paper cases'
 //! extremes with trajectories sampled every 0.25 s.
 
 use crate::model::{Model, Outputs};

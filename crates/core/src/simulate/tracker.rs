@@ -51,6 +51,13 @@ impl Budget {
     }
 }
 
+/// Relative width to which the tension-dip search narrows its interval.
+const DIP_SEARCH_WIDTH: f64 = 1e-3;
+
+/// Points a golden-section search to [`DIP_SEARCH_WIDTH`] evaluates: two, then one per
+/// narrowing by 1/φ (15 narrowings reach 1e-3).
+const DIP_SEARCH_POINTS: usize = 17;
+
 /// The run's event functions and per-step records.
 pub(super) struct Tracker<'m> {
     model: &'m Model,
@@ -68,6 +75,10 @@ pub(super) struct Tracker<'m> {
     out_mid: Outputs,
     /// Outputs and physical state at the step end.
     out_end: Outputs,
+    /// The points of the last span's tension-dip search (time, outputs), tracked as extremes
+    /// after the span's first event is known (capacity for the longest search: no
+    /// allocation).
+    dip_points: Vec<(f64, Outputs)>,
     yp_end: Vec<f64>,
     /// Internal state scratch for interpolation.
     y_tmp: Vec<f64>,
@@ -91,6 +102,7 @@ impl<'m> Tracker<'m> {
             tension_start: f64::NAN,
             out_mid: Outputs::default(),
             out_end: Outputs::default(),
+            dip_points: Vec::with_capacity(DIP_SEARCH_POINTS),
             yp_end: vec![0.0; n],
             y_tmp: vec![0.0; n],
             dt_sample,
@@ -141,19 +153,21 @@ impl<'m> Tracker<'m> {
         }
     }
 
-    /// A new lowest tension inside the span is located by golden-section search on the dense
-    /// output, to 10⁻³ of the span, so that a dip between the sample points is not missed. The
-    /// trigger: the parabola through the tensions at the span's start, midpoint and end has its
-    /// vertex inside the span (before `t_upto`), below those three values and below every
-    /// earlier point. That is rare (a local minimum that is also the lowest so far), so it
-    /// costs few evaluations.
-    fn refine_tension_dip<St: Stepper<ScaledSystem<'m>> + ?Sized>(
+    /// A new lowest tension inside the span `[a, b]` is located by golden-section search on
+    /// the dense output, to 10⁻³ of the span, so that a dip between the sample points is not
+    /// missed; its points wait in `dip_points` until the span's first event is known. The
+    /// trigger: the parabola through the tensions at the span's start, midpoint and end has
+    /// its vertex inside the span, below those three values and below every earlier point.
+    /// That is rare (a local minimum that is also the lowest so far), so it costs few
+    /// evaluations. Returns the time and tension of the lowest point found.
+    fn search_tension_dip<St: Stepper<ScaledSystem<'m>> + ?Sized>(
         &mut self,
         sys: &mut ScaledSystem,
         stepper: &St,
-        span: StepSpan,
-    ) {
-        let (a, b) = (span.t_start, span.t_end);
+        a: f64,
+        b: f64,
+    ) -> Option<(f64, f64)> {
+        self.dip_points.clear();
         let ta = self.tension_start;
         let tm = self.model.control_tension(&self.out_mid);
         let tb = self.model.control_tension(&self.out_end);
@@ -161,22 +175,20 @@ impl<'m> Tracker<'m> {
         let curvature = (ta - 2.0 * tm + tb) / (h * h);
         // Not convex (or not finite): no interior minimum.
         if curvature.is_nan() || curvature <= 0.0 {
-            return;
+            return None;
         }
         let slope = (tb - ta) / (2.0 * h);
         let vertex = a + h - slope / curvature;
         let lowest = tm - slope * slope / (2.0 * curvature);
         let dip = vertex > a
-            && vertex < b.min(span.t_upto)
+            && vertex < b
             && lowest < ta.min(tm).min(tb)
             && lowest < self.ext.min_tension_n;
-        if dip {
-            self.golden_section(sys, stepper, a, b.min(span.t_upto), 1e-3 * (b - a));
-        }
+        dip.then(|| self.golden_section(sys, stepper, a, b, DIP_SEARCH_WIDTH * (b - a)))
     }
 
     /// Golden-section search for the lowest control tension on `[lo, hi]` to width `width`;
-    /// every point it evaluates is tracked as an extreme.
+    /// every point it evaluates goes to `dip_points`. Returns the lowest point (time, tension).
     fn golden_section<St: Stepper<ScaledSystem<'m>> + ?Sized>(
         &mut self,
         sys: &mut ScaledSystem,
@@ -184,28 +196,37 @@ impl<'m> Tracker<'m> {
         mut lo: f64,
         mut hi: f64,
         width: f64,
-    ) {
+    ) -> (f64, f64) {
         const INV_PHI: f64 = 0.618_033_988_749_894_9;
         let mut x1 = hi - INV_PHI * (hi - lo);
         let mut x2 = lo + INV_PHI * (hi - lo);
         let mut f1 = self.tension_at(sys, stepper, x1);
         let mut f2 = self.tension_at(sys, stepper, x2);
-        while hi - lo > width {
+        let mut best = if f1 < f2 { (x1, f1) } else { (x2, f2) };
+        while hi - lo > width && self.dip_points.len() < DIP_SEARCH_POINTS {
             if f1 < f2 {
                 hi = x2;
                 (x2, f2) = (x1, f1);
                 x1 = hi - INV_PHI * (hi - lo);
                 f1 = self.tension_at(sys, stepper, x1);
+                if f1 < best.1 {
+                    best = (x1, f1);
+                }
             } else {
                 lo = x1;
                 (x1, f1) = (x2, f2);
                 x2 = lo + INV_PHI * (hi - lo);
                 f2 = self.tension_at(sys, stepper, x2);
+                if f2 < best.1 {
+                    best = (x2, f2);
+                }
             }
         }
+        best
     }
 
-    /// Control tension at time `ts` of the stepper's dense output; tracked as an extreme.
+    /// Control tension at time `ts` of the stepper's dense output; the point is kept in
+    /// `dip_points`.
     fn tension_at<St: Stepper<ScaledSystem<'m>> + ?Sized>(
         &mut self,
         sys: &mut ScaledSystem,
@@ -214,7 +235,7 @@ impl<'m> Tracker<'m> {
     ) -> f64 {
         stepper.interpolate(ts, &mut self.y_tmp);
         sys.eval_outputs(ts, &self.y_tmp);
-        self.ext.track_outputs(self.model, &sys.out);
+        self.dip_points.push((ts, sys.out));
         self.model.control_tension(&sys.out)
     }
 
@@ -264,8 +285,23 @@ impl<'m> EventHandler<ScaledSystem<'m>> for Tracker<'m> {
                 self.out_end = sys.out;
                 self.yp_end.copy_from_slice(&self.yp);
             }
-            Probe::Search => {}
+            Probe::Search | Probe::Interior => {}
         }
+    }
+
+    /// The lowest point of a tension dip inside the span ([`Self::search_tension_dip`]), when
+    /// the search ran: the slack (g = tension) and the axial switch (g = tension − 2 N) may
+    /// cross and recross there between the locator's probes, which all show a higher
+    /// tension. The point is the search's last or nearly last evaluation, so the system's
+    /// cache usually holds it and the probe costs no evaluation.
+    fn interior_probe<St: Stepper<ScaledSystem<'m>> + ?Sized>(
+        &mut self,
+        sys: &mut ScaledSystem<'m>,
+        stepper: &St,
+        t_lo: f64,
+        t_hi: f64,
+    ) -> Option<f64> {
+        self.search_tension_dip(sys, stepper, t_lo, t_hi).map(|(t, _)| t)
     }
 
     fn before_step(&mut self) -> ControlFlow<()> {
@@ -276,7 +312,8 @@ impl<'m> EventHandler<ScaledSystem<'m>> for Tracker<'m> {
         }
     }
 
-    /// Extremes inside the span (a refined tension dip, then the interior points), the
+    /// Extremes inside the span (the tension-dip search's points before the first event, then
+    /// the interior points), the
     /// trajectory samples up to the first event, and the extremes at the step end when no
     /// event came first.
     fn after_step<St: Stepper<ScaledSystem<'m>> + ?Sized>(
@@ -285,7 +322,12 @@ impl<'m> EventHandler<ScaledSystem<'m>> for Tracker<'m> {
         stepper: &St,
         span: StepSpan,
     ) {
-        self.refine_tension_dip(sys, stepper, span);
+        for (t, out) in &self.dip_points {
+            if *t <= span.t_upto {
+                self.ext.track_outputs(self.model, out);
+            }
+        }
+        self.dip_points.clear();
         self.track_interior(sys, stepper, span);
         self.take_samples(sys, stepper, span.t_upto);
         if !span.event {
