@@ -608,13 +608,27 @@ fn new_events_are_located_to_the_event_tolerance() {
 /// (docs/model.md §4) and brakes the reel toward 1 m/s: the exit tension steps at once from
 /// 2 N to −0.9 N and goes on to −28 N.
 fn law_switch_past_zero() -> Params {
+    robustness_point([
+        2.0e-4,
+        1.2579152187448928,
+        0.21853646424133333,
+        0.2800533982226625,
+        10125450458.14477,
+        139656462345.73798,
+    ])
+}
+
+/// paper-thrust at one point of `studies/robustness.toml`'s design: retrieval rate [1/s],
+/// density scale, α₀ [rad], β₀ [rad], tether damping [Pa·s] and elastic modulus [Pa] (the
+/// values of the case's row).
+fn robustness_point([rate, density, alpha, beta, damping, modulus]: [f64; 6]) -> Params {
     let mut p = Params::paper_thrust();
-    p.control.retrieval_rate_per_s = 2.0e-4;
-    p.environment.density_scale = 1.2579152187448928;
-    p.initial.alpha_rad = 0.21853646424133333;
-    p.initial.beta_rad = 0.2800533982226625;
-    p.tether.damping_pa_s = 10125450458.14477;
-    p.tether.elastic_modulus_pa = 139656462345.73798;
+    p.control.retrieval_rate_per_s = rate;
+    p.environment.density_scale = density;
+    p.initial.alpha_rad = alpha;
+    p.initial.beta_rad = beta;
+    p.tether.damping_pa_s = damping;
+    p.tether.elastic_modulus_pa = modulus;
     p
 }
 
@@ -647,20 +661,22 @@ fn a_latch_that_steps_the_tension_past_zero_is_a_slack_there() {
 /// finds it: before both, exprk43 ended these runs `completed` with tensions of −1 N and
 /// −40 N on the way.
 fn fast_tension_dips() -> [(Params, f64, f64); 2] {
-    let mut p255 = Params::paper_thrust();
-    p255.control.retrieval_rate_per_s = 0.000127;
-    p255.environment.density_scale = 1.7292346303700472;
-    p255.initial.alpha_rad = 0.35429089723620566;
-    p255.initial.beta_rad = 0.2472172729903832;
-    p255.tether.damping_pa_s = 11799711902.85869;
-    p255.tether.elastic_modulus_pa = 59211903719.69715;
-    let mut p277 = Params::paper_thrust();
-    p277.control.retrieval_rate_per_s = 0.000127;
-    p277.environment.density_scale = 7.522543778421823;
-    p277.initial.alpha_rad = 0.3275718504795805;
-    p277.initial.beta_rad = 0.058012808789499104;
-    p277.tether.damping_pa_s = 118192814.98901546;
-    p277.tether.elastic_modulus_pa = 125180880373.8095;
+    let p255 = robustness_point([
+        0.000127,
+        1.7292346303700472,
+        0.35429089723620566,
+        0.2472172729903832,
+        11799711902.85869,
+        59211903719.69715,
+    ]);
+    let p277 = robustness_point([
+        0.000127,
+        7.522543778421823,
+        0.3275718504795805,
+        0.058012808789499104,
+        118192814.98901546,
+        125180880373.8095,
+    ]);
     [(p255, 1e-5, 1e-7), (p277, 1e-6, 1e-8)]
 }
 

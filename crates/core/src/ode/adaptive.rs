@@ -334,31 +334,14 @@ impl<S: OdeSystem + ?Sized, M: RkScheme<S>> Stepper<S> for Adaptive<M> {
 // Shared numerics.
 // ---------------------------------------------------------------------------------------------
 
-/// Hairer's RMS error norm of `err` against the weights [`Tolerances::scale`] of the step from
-/// `y0` to `y1`.
-pub(super) fn error_norm<S: OdeSystem + ?Sized>(
-    sys: &S,
-    err: &[f64],
-    y0: &[f64],
-    y1: &[f64],
-    tol: &Tolerances,
-) -> f64 {
-    let mut s = 0.0;
-    for i in 0..err.len() {
-        let sk = tol.scale(sys, i, y0[i], y1[i]);
-        let r = err[i] / sk;
-        s += r * r;
-    }
-    (s / err.len().max(1) as f64).sqrt()
-}
-
 /// True when every element is finite.
 pub(super) fn all_finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
-/// [`error_norm`] of the error estimate `err` of the step from `y0` to `y1`, or NaN when `y1`
-/// or `err` is not finite (the driver then rejects the step as non-finite).
+/// Hairer's RMS error norm of the error estimate `err` of the step from `y0` to `y1`, against
+/// the weights [`Tolerances::scale`]; NaN when `y1` or `err` is not finite (the driver then
+/// rejects the step as non-finite).
 pub(super) fn checked_error_norm<S: OdeSystem + ?Sized>(
     sys: &S,
     err: &[f64],
@@ -366,11 +349,15 @@ pub(super) fn checked_error_norm<S: OdeSystem + ?Sized>(
     y1: &[f64],
     tol: &Tolerances,
 ) -> f64 {
-    if all_finite(y1) && all_finite(err) {
-        error_norm(sys, err, y0, y1, tol)
-    } else {
-        f64::NAN
+    if !(all_finite(y1) && all_finite(err)) {
+        return f64::NAN;
     }
+    let mut s = 0.0;
+    for i in 0..err.len() {
+        let r = err[i] / tol.scale(sys, i, y0[i], y1[i]);
+        s += r * r;
+    }
+    (s / err.len().max(1) as f64).sqrt()
 }
 
 /// Makes a dense-output buffer (the starting state followed by the coefficient vectors) the

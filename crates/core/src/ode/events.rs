@@ -887,18 +887,25 @@ mod tests {
         }
     }
 
-    /// g(t) = (t − 3)² − 1/4 over one 10 s step of a free fall (quadratic, so Dop853 takes it
-    /// whole): positive at the probes t = 0, 5, 10 (8.75, 3.75, 48.75) but below zero on
-    /// (2.5, 3.5). The midpoint is a sampled minimum of |g| and g changes by more than 3.75
-    /// next to it, so the locator probes t = 2.5 and finds the first root, exactly there.
-    #[test]
-    fn a_dip_through_zero_between_the_probes_is_found_next_to_a_sampled_minimum() {
+    /// A free fall from 10⁶ m with Dop853 reset to take a first step of 10 s (accepted whole:
+    /// the solution is quadratic), and its initial state.
+    fn one_long_step() -> (FreeFall, Dop853, [f64; 2]) {
         let mut sys = FreeFall::new(9.81, 1e6);
         let mut opts = StepperOptions::with_tol(1e-10, 1e-10);
         opts.h_init = Some(10.0);
         let mut st = Dop853::new(2, opts);
         let y0 = sys.y0();
         st.reset(&mut sys, 0.0, &y0);
+        (sys, st, y0)
+    }
+
+    /// g(t) = (t − 3)² − 1/4 over one 10 s step of a free fall (quadratic, so Dop853 takes it
+    /// whole): positive at the probes t = 0, 5, 10 (8.75, 3.75, 48.75) but below zero on
+    /// (2.5, 3.5). The midpoint is a sampled minimum of |g| and g changes by more than 3.75
+    /// next to it, so the locator probes t = 2.5 and finds the first root, exactly there.
+    #[test]
+    fn a_dip_through_zero_between_the_probes_is_found_next_to_a_sampled_minimum() {
+        let (mut sys, mut st, _) = one_long_step();
         let mut loc = EventLocator::new(2, 1);
         let dip = |_: &mut FreeFall, t: f64, _: &[f64], g: &mut [f64]| {
             g[0] = (t - 3.0).powi(2) - 0.25;
@@ -932,12 +939,7 @@ mod tests {
             }
         }
         for (shift, root) in [(7.0, 6.5), (30.0, f64::NAN)] {
-            let mut sys = FreeFall::new(9.81, 1e6);
-            let mut opts = StepperOptions::with_tol(1e-10, 1e-10);
-            opts.h_init = Some(10.0);
-            let mut st = Dop853::new(2, opts);
-            let y0 = sys.y0();
-            st.reset(&mut sys, 0.0, &y0);
+            let (mut sys, mut st, y0) = one_long_step();
             let mut loc = EventLocator::new(2, 2);
             let mut h = Count { interior: 0, shift };
             loc.restart(&mut sys, &mut h, 0.0, &y0);
