@@ -638,11 +638,20 @@ fn a_latch_that_steps_the_tension_past_zero_is_a_slack_there() {
     // a step for the locator to find; the restart check makes it a slack at the latch time.
     let p = law_switch_past_zero();
     let (s, _) = run_summary(&p, None);
-    assert_eq!(s.outcome, Outcome::Slack, "min tension {} N", s.min_tension_n);
+    assert_eq!(
+        s.outcome,
+        Outcome::Slack,
+        "min tension {} N",
+        s.min_tension_n
+    );
     let latch = s.first_fire_axial_s.expect("the axial thruster latches");
     assert_eq!(s.slack_time_s, Some(latch));
     assert_eq!(s.end_time_s, latch);
-    assert!(s.min_tension_n < 0.0 && s.min_tension_n > -2.0, "{}", s.min_tension_n);
+    assert!(
+        s.min_tension_n < 0.0 && s.min_tension_n > -2.0,
+        "{}",
+        s.min_tension_n
+    );
     // Not stopping at slack: the slack is recorded at the same time and the run goes on, with
     // the dip below zero in its extremes.
     let mut on = p.clone();
@@ -650,7 +659,11 @@ fn a_latch_that_steps_the_tension_past_zero_is_a_slack_there() {
     let (s, _) = run_summary(&on, None);
     assert_ne!(s.outcome, Outcome::Slack);
     assert_eq!(s.slack_time_s, Some(latch));
-    assert!(s.end_time_s > latch && s.min_tension_n < -20.0, "{}", s.min_tension_n);
+    assert!(
+        s.end_time_s > latch && s.min_tension_n < -20.0,
+        "{}",
+        s.min_tension_n
+    );
 }
 
 /// Robustness cases 255 and 277 (their Sobol' points): the exit tension falls from ~200 N to
@@ -690,7 +703,12 @@ fn slack_inside_a_long_step_is_found_as_by_the_default() {
         long.solver.rtol = rtol;
         long.solver.atol = atol;
         let (s, _) = run_summary(&long, None);
-        assert_eq!(s.outcome, Outcome::Slack, "min tension {} N", s.min_tension_n);
+        assert_eq!(
+            s.outcome,
+            Outcome::Slack,
+            "min tension {} N",
+            s.min_tension_n
+        );
         // The two methods' trajectories differ by their own errors (exprk43 at this rtol:
         // about 0.02 s in the event times of these brake phases).
         let (t, t_ref) = (s.slack_time_s.unwrap(), reference.slack_time_s.unwrap());

@@ -888,7 +888,10 @@ fn no_negative_tension_without_slack(dir: &Path) {
             _ => None,
         })
         .collect();
-    assert!(bad.is_empty(), "runs ending otherwise than slack with tension <= 0: {bad:?}");
+    assert!(
+        bad.is_empty(),
+        "runs ending otherwise than slack with tension <= 0: {bad:?}"
+    );
 }
 
 fn robustness_counts_line(dir: &Path) -> String {

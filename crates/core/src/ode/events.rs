@@ -16,8 +16,8 @@
 //! (a dip that crosses and recrosses within half a step), and the locator refines where a
 //! dip is plausible ([`EventLocator::solve_until`], [`Direction::may_hide_crossing`]). For
 //! each event in index order, the first sub-interval whose end values cross in the event's
-//! direction is the bracket; an event whose bracket starts at or after an earlier event's root is skipped; the
-//! others are located by [`root::illinois`] to `t_tol` ([`Probe::Search`] evaluations) and the
+//! direction is the bracket; an event whose bracket starts at or after an earlier event's
+//! root is skipped; the others are located by [`root::illinois`] to `t_tol` ([`Probe::Search`] evaluations) and the
 //! earliest root wins. A root is returned on the far side of its crossing.
 //!
 //! Restart after a latch: the caller `reset`s the stepper at the event and calls
@@ -59,9 +59,9 @@ impl Direction {
     /// True when a function with values `g0`, `g1` at two neighbouring probe points, both on
     /// the side it leaves when it crosses in this direction, changes between them by more
     /// than its distance to zero at the nearer one: a dip through zero and back next to that
-    /// point is then as large as the change itself. The locator probes the midpoint of such a
-    /// pair when the nearer point is also where the function turned back from zero (a sampled
-    /// minimum of |g|, see [`EventLocator::solve_until`]).
+    /// point is then as large as the change itself. The locator probes near such a pair when
+    /// the nearer point is also where the function turned back from zero (a sampled minimum
+    /// of |g|, see [`EventLocator::solve_until`]).
     pub fn may_hide_crossing(self, g0: f64, g1: f64) -> bool {
         let above = g0 > 0.0 && g1 > 0.0;
         let below = g0 < 0.0 && g1 < 0.0;
@@ -437,7 +437,11 @@ impl EventLocator {
             let Some(t) = self.next_refinement(handler.directions(), probes, t_tol) else {
                 return;
             };
-            let at = probes.points().iter().position(|p| p.0 > t).unwrap_or(probes.len);
+            let at = probes
+                .points()
+                .iter()
+                .position(|p| p.0 > t)
+                .unwrap_or(probes.len);
             self.probe_added(stepper, sys, handler, probes, at, t);
         }
     }
@@ -457,7 +461,11 @@ impl EventLocator {
         for k in 0..self.n_events {
             let g = |j: usize| self.values_at(pts[j].1)[k];
             for i in 0..=last {
-                let before = if i == 0 { self.approach[k] } else { g(i - 1).abs() > g(i).abs() };
+                let before = if i == 0 {
+                    self.approach[k]
+                } else {
+                    g(i - 1).abs() > g(i).abs()
+                };
                 let after = i == last || g(i + 1).abs() > g(i).abs();
                 let hides = |j: usize| dirs[k].may_hide_crossing(g(i), g(j));
                 let suspect = (i > 0 && hides(i - 1)) || (i < last && hides(i + 1));
@@ -466,9 +474,17 @@ impl EventLocator {
                 }
                 let t = if i > 0 && i < last {
                     let (t0, t1, t2) = (pts[i - 1].0, pts[i].0, pts[i + 1].0);
-                    parabola_vertex([t0, t1, t2], [g(i - 1), g(i), g(i + 1)].map(f64::abs))
+                    root::parabola_vertex([t0, t1, t2], [g(i - 1), g(i), g(i + 1)].map(f64::abs))
+                        .map(|(v, _)| v)
                         .filter(|v| *v > t0 && *v < t2)
-                        .unwrap_or(0.5 * (t1 + if g(i - 1).abs() < g(i + 1).abs() { t0 } else { t2 }))
+                        .unwrap_or(
+                            0.5 * (t1
+                                + if g(i - 1).abs() < g(i + 1).abs() {
+                                    t0
+                                } else {
+                                    t2
+                                }),
+                        )
                 } else if i == 0 {
                     0.5 * (pts[0].0 + pts[1].0)
                 } else {
@@ -544,14 +560,6 @@ impl EventLocator {
         }
         first
     }
-}
-
-/// The time of the vertex of the parabola through `(t[j], g[j])`, if it opens upwards.
-fn parabola_vertex(t: [f64; 3], g: [f64; 3]) -> Option<f64> {
-    let d01 = (g[1] - g[0]) / (t[1] - t[0]);
-    let d12 = (g[2] - g[1]) / (t[2] - t[1]);
-    let curvature = (d12 - d01) / (t[2] - t[0]);
-    (curvature > 0.0).then(|| 0.5 * (t[0] + t[1]) - 0.5 * d01 / curvature)
 }
 
 /// Interior points the locator may add to a span besides its midpoint: the handler's
@@ -786,7 +794,9 @@ mod tests {
             }
             // Refinement probes may come before the root finder's iterates.
             let rest = &h.probes[k..];
-            assert!(rest.iter().all(|p| matches!(p.0, Probe::Search | Probe::Interior)));
+            assert!(rest
+                .iter()
+                .all(|p| matches!(p.0, Probe::Search | Probe::Interior)));
             assert!(h.probes.len() > k, "the root was located by iteration");
         }
     }
@@ -910,7 +920,15 @@ mod tests {
         let dip = |_: &mut FreeFall, t: f64, _: &[f64], g: &mut [f64]| {
             g[0] = (t - 3.0).powi(2) - 0.25;
         };
-        let r = solve_until(&mut st, &mut sys, 10.0, &[Direction::Falling], 1e-12, dip, &mut loc);
+        let r = solve_until(
+            &mut st,
+            &mut sys,
+            10.0,
+            &[Direction::Falling],
+            1e-12,
+            dip,
+            &mut loc,
+        );
         match r.unwrap() {
             StopReason::RootFound { index: 0, t } => assert!((t - 2.5).abs() < 1e-12, "{t}"),
             other => panic!("the dip was missed: {other:?}"),
@@ -943,7 +961,9 @@ mod tests {
             let mut loc = EventLocator::new(2, 2);
             let mut h = Count { interior: 0, shift };
             loc.restart(&mut sys, &mut h, 0.0, &y0);
-            let r = loc.solve_until(&mut st, &mut sys, 10.0, 1e-12, &mut h).unwrap();
+            let r = loc
+                .solve_until(&mut st, &mut sys, 10.0, 1e-12, &mut h)
+                .unwrap();
             if root.is_nan() {
                 // (t − 30)² − 1/4 falls from 899.75 to 399.75: no sampled minimum inside.
                 assert_eq!(r, StopReason::TstopReached);

@@ -371,7 +371,13 @@ mod tests {
         // makes it 1e-6. Each method (error norm, first step, Adams' order estimates) must
         // read it: more steps and a smaller error at t = 20 (a method that ignored it would
         // take the same steps).
-        let methods = [Method::Dopri5, Method::Dop853, Method::Ark436, Method::ExpRk43, Method::Adams];
+        let methods = [
+            Method::Dopri5,
+            Method::Dop853,
+            Method::Ark436,
+            Method::ExpRk43,
+            Method::Adams,
+        ];
         for m in methods {
             let run = |magnitude: Option<f64>| {
                 let mut sys = Offset {
@@ -390,8 +396,14 @@ mod tests {
                 (Stepper::<Offset>::stats(&st).steps, err)
             };
             let ((n_default, e_default), (n_narrow, e_narrow)) = (run(None), run(Some(1.0)));
-            assert!(n_narrow > 2 * n_default, "{m:?}: steps {n_narrow} vs {n_default}");
-            assert!(e_narrow < 1e-2 * e_default, "{m:?}: error {e_narrow:e} vs {e_default:e}");
+            assert!(
+                n_narrow > 2 * n_default,
+                "{m:?}: steps {n_narrow} vs {n_default}"
+            );
+            assert!(
+                e_narrow < 1e-2 * e_default,
+                "{m:?}: error {e_narrow:e} vs {e_default:e}"
+            );
         }
     }
 

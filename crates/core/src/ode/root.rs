@@ -88,6 +88,20 @@ pub fn illinois<F: FnMut(f64) -> f64>(
     b
 }
 
+/// The vertex of the parabola through the three points `(t[j], g[j])` (times distinct, in
+/// any order), as (time, value), if it opens upwards; None otherwise (or if not finite).
+pub fn parabola_vertex(t: [f64; 3], g: [f64; 3]) -> Option<(f64, f64)> {
+    let d01 = (g[1] - g[0]) / (t[1] - t[0]);
+    let d12 = (g[2] - g[1]) / (t[2] - t[1]);
+    let c = (d12 - d01) / (t[2] - t[0]);
+    if c.is_nan() || c <= 0.0 {
+        return None;
+    }
+    let tv = 0.5 * (t[0] + t[1]) - 0.5 * d01 / c;
+    let gv = g[0] + d01 * (tv - t[0]) + c * (tv - t[0]) * (tv - t[1]);
+    Some((tv, gv))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -138,5 +152,17 @@ mod tests {
         assert_eq!(illinois(|x| x, -1.0, -1.0, 0.0, 0.0, 1e-9), 0.0);
         // Same signs: no bracket, b returned unchanged.
         assert_eq!(illinois(|x| x, 1.0, 1.0, 2.0, 2.0, 1e-9), 2.0);
+    }
+
+    #[test]
+    fn parabola_vertex_of_an_exact_quadratic() {
+        // g = 2 (t - 1.5)^2 - 0.5 sampled at 0, 1, 4 (unequal spacing): vertex (1.5, -0.5).
+        let g = |t: f64| 2.0 * (t - 1.5) * (t - 1.5) - 0.5;
+        let (tv, gv) = parabola_vertex([0.0, 1.0, 4.0], [g(0.0), g(1.0), g(4.0)]).unwrap();
+        assert!(
+            (tv - 1.5).abs() < 1e-14 && (gv + 0.5).abs() < 1e-14,
+            "{tv} {gv}"
+        );
+        assert_eq!(parabola_vertex([0.0, 1.0, 2.0], [0.0, 1.0, 0.0]), None);
     }
 }

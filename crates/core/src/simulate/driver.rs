@@ -301,17 +301,9 @@ impl<'m> Driver<'m> {
             | Event::OutofplaneDemandLow
             | Event::OutofplaneDemandZero
             | Event::OutofplaneDemandHigh => None,
-            Event::InplaneOn | Event::OutofplaneOn | Event::AxialOn => {
-                self.latch(e);
-                self.refresh();
-                self.settle_side_pieces();
-                self.push_row(match e {
-                    Event::InplaneOn => RowKind::InplaneOn,
-                    Event::OutofplaneOn => RowKind::OutofplaneOn,
-                    _ => RowKind::AxialOn,
-                });
-                None
-            }
+            // A threshold: its function is at or past zero here, so the restart below latches
+            // it (with any other threshold already passed) and records its row.
+            Event::InplaneOn | Event::OutofplaneOn | Event::AxialOn => None,
         };
         if terminal.is_some() {
             return terminal.map(|o| (o, tr));

@@ -8,7 +8,7 @@ use super::extremes::Extremes;
 use super::trajectory::{RowKind, Trajectory};
 use super::{RunOptions, ScaledSystem, WALL_CHECK_STEPS};
 use crate::model::{Model, Outputs};
-use crate::ode::{Direction, EventHandler, Probe, StepSpan, Stepper};
+use crate::ode::{root, Direction, EventHandler, Probe, StepSpan, Stepper};
 use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -159,27 +159,20 @@ impl<'m> Tracker<'m> {
     /// trigger: the parabola through the tensions at the span's start, midpoint and end has
     /// its vertex inside the span, below those three values and below every earlier point.
     /// That is rare (a local minimum that is also the lowest so far), so it costs few
-    /// evaluations. Returns the time and tension of the lowest point found.
+    /// evaluations. Returns the time of the lowest point found.
     fn search_tension_dip<St: Stepper<ScaledSystem<'m>> + ?Sized>(
         &mut self,
         sys: &mut ScaledSystem,
         stepper: &St,
         a: f64,
         b: f64,
-    ) -> Option<(f64, f64)> {
+    ) -> Option<f64> {
         self.dip_points.clear();
         let ta = self.tension_start;
         let tm = self.model.control_tension(&self.out_mid);
         let tb = self.model.control_tension(&self.out_end);
-        let h = 0.5 * (b - a);
-        let curvature = (ta - 2.0 * tm + tb) / (h * h);
         // Not convex (or not finite): no interior minimum.
-        if curvature.is_nan() || curvature <= 0.0 {
-            return None;
-        }
-        let slope = (tb - ta) / (2.0 * h);
-        let vertex = a + h - slope / curvature;
-        let lowest = tm - slope * slope / (2.0 * curvature);
+        let (vertex, lowest) = root::parabola_vertex([a, 0.5 * (a + b), b], [ta, tm, tb])?;
         let dip = vertex > a
             && vertex < b
             && lowest < ta.min(tm).min(tb)
@@ -188,7 +181,7 @@ impl<'m> Tracker<'m> {
     }
 
     /// Golden-section search for the lowest control tension on `[lo, hi]` to width `width`;
-    /// every point it evaluates goes to `dip_points`. Returns the lowest point (time, tension).
+    /// every point it evaluates goes to `dip_points`. Returns the time of the lowest point.
     fn golden_section<St: Stepper<ScaledSystem<'m>> + ?Sized>(
         &mut self,
         sys: &mut ScaledSystem,
@@ -196,7 +189,7 @@ impl<'m> Tracker<'m> {
         mut lo: f64,
         mut hi: f64,
         width: f64,
-    ) -> (f64, f64) {
+    ) -> f64 {
         const INV_PHI: f64 = 0.618_033_988_749_894_9;
         let mut x1 = hi - INV_PHI * (hi - lo);
         let mut x2 = lo + INV_PHI * (hi - lo);
@@ -222,7 +215,7 @@ impl<'m> Tracker<'m> {
                 }
             }
         }
-        best
+        best.0
     }
 
     /// Control tension at time `ts` of the stepper's dense output; the point is kept in
@@ -301,7 +294,7 @@ impl<'m> EventHandler<ScaledSystem<'m>> for Tracker<'m> {
         t_lo: f64,
         t_hi: f64,
     ) -> Option<f64> {
-        self.search_tension_dip(sys, stepper, t_lo, t_hi).map(|(t, _)| t)
+        self.search_tension_dip(sys, stepper, t_lo, t_hi)
     }
 
     fn before_step(&mut self) -> ControlFlow<()> {
