@@ -450,50 +450,22 @@ impl EventLocator {
     fn next_refinement(&self, dirs: &[Direction], probes: &Probes, t_tol: f64) -> Option<f64> {
         let pts = probes.points();
         let last = pts.len() - 1;
+        let rows: [&[f64]; 3 + MAX_ADDED] =
+            std::array::from_fn(|j| self.values_at(pts[j.min(last)].1));
+        let rows = &rows[..=last];
         // Nothing after the end of the first sub-interval that shows a crossing matters.
         let horizon = (0..last)
-            .find(|&w| {
-                let (ga, gb) = (self.values_at(pts[w].1), self.values_at(pts[w + 1].1));
-                (0..self.n_events).any(|k| dirs[k].crossed(ga[k], gb[k]))
-            })
+            .find(|&w| (0..self.n_events).any(|k| dirs[k].crossed(rows[w][k], rows[w + 1][k])))
             .map_or(pts[last].0, |w| pts[w + 1].0);
         let mut best: Option<f64> = None;
+        let mut g = [0.0; 3 + MAX_ADDED];
         for k in 0..self.n_events {
-            let g = |j: usize| self.values_at(pts[j].1)[k];
-            for i in 0..=last {
-                let before = if i == 0 {
-                    self.approach[k]
-                } else {
-                    g(i - 1).abs() > g(i).abs()
-                };
-                let after = i == last || g(i + 1).abs() > g(i).abs();
-                let hides = |j: usize| dirs[k].may_hide_crossing(g(i), g(j));
-                let suspect = (i > 0 && hides(i - 1)) || (i < last && hides(i + 1));
-                if !(before && after && suspect) {
-                    continue;
-                }
-                let t = if i > 0 && i < last {
-                    let (t0, t1, t2) = (pts[i - 1].0, pts[i].0, pts[i + 1].0);
-                    root::parabola_vertex([t0, t1, t2], [g(i - 1), g(i), g(i + 1)].map(f64::abs))
-                        .map(|(v, _)| v)
-                        .filter(|v| *v > t0 && *v < t2)
-                        .unwrap_or(
-                            0.5 * (t1
-                                + if g(i - 1).abs() < g(i + 1).abs() {
-                                    t0
-                                } else {
-                                    t2
-                                }),
-                        )
-                } else if i == 0 {
-                    0.5 * (pts[0].0 + pts[1].0)
-                } else {
-                    0.5 * (pts[last - 1].0 + pts[last].0)
-                };
-                let clear = pts.iter().all(|p| (p.0 - t).abs() > t_tol);
-                if clear && t < horizon && best.is_none_or(|b| t < b) {
-                    best = Some(t);
-                }
+            for (gj, row) in g.iter_mut().zip(rows) {
+                *gj = row[k];
+            }
+            let candidate = refinement_of(dirs[k], self.approach[k], &g[..=last], pts, t_tol);
+            if let Some(t) = candidate.filter(|t| *t < horizon && best.is_none_or(|b| *t < b)) {
+                best = Some(t);
             }
         }
         best
@@ -560,6 +532,63 @@ impl EventLocator {
         }
         first
     }
+}
+
+/// The earliest refinement point of one event function with values `g` at the probe times
+/// `pts` (see [`EventLocator::refine`]); `approach`: it was approaching zero at the span's
+/// start.
+fn refinement_of(
+    dir: Direction,
+    approach: bool,
+    g: &[f64],
+    pts: &[(f64, Slot)],
+    t_tol: f64,
+) -> Option<f64> {
+    let last = g.len() - 1;
+    // Most functions change by less than their distance to zero everywhere: nothing to do.
+    let mut hides = [false; 2 + MAX_ADDED];
+    for j in 0..last {
+        hides[j] = dir.may_hide_crossing(g[j], g[j + 1]);
+    }
+    if !hides[..last].contains(&true) {
+        return None;
+    }
+    let mut best: Option<f64> = None;
+    for i in 0..=last {
+        let before = if i == 0 {
+            approach
+        } else {
+            g[i - 1].abs() > g[i].abs()
+        };
+        let after = i == last || g[i + 1].abs() > g[i].abs();
+        let suspect = (i > 0 && hides[i - 1]) || (i < last && hides[i]);
+        if !(before && after && suspect) {
+            continue;
+        }
+        let t = if i > 0 && i < last {
+            let (t0, t1, t2) = (pts[i - 1].0, pts[i].0, pts[i + 1].0);
+            root::parabola_vertex([t0, t1, t2], [g[i - 1], g[i], g[i + 1]].map(f64::abs))
+                .map(|(v, _)| v)
+                .filter(|v| *v > t0 && *v < t2)
+                .unwrap_or(
+                    0.5 * (t1
+                        + if g[i - 1].abs() < g[i + 1].abs() {
+                            t0
+                        } else {
+                            t2
+                        }),
+                )
+        } else if i == 0 {
+            0.5 * (pts[0].0 + pts[1].0)
+        } else {
+            0.5 * (pts[last - 1].0 + pts[last].0)
+        };
+        let clear = pts.iter().all(|p| (p.0 - t).abs() > t_tol);
+        if clear && best.is_none_or(|b| t < b) {
+            best = Some(t);
+        }
+    }
+    best
 }
 
 /// Interior points the locator may add to a span besides its midpoint: the handler's
