@@ -450,13 +450,8 @@ impl EventLocator {
     fn next_refinement(&self, dirs: &[Direction], probes: &Probes, t_tol: f64) -> Option<f64> {
         let pts = probes.points();
         let last = pts.len() - 1;
-        let rows: [&[f64]; 3 + MAX_ADDED] =
-            std::array::from_fn(|j| self.values_at(pts[j.min(last)].1));
+        let rows = self.rows(probes);
         let rows = &rows[..=last];
-        // Nothing after the end of the first sub-interval that shows a crossing matters.
-        let horizon = (0..last)
-            .find(|&w| (0..self.n_events).any(|k| dirs[k].crossed(rows[w][k], rows[w + 1][k])))
-            .map_or(pts[last].0, |w| pts[w + 1].0);
         let mut best: Option<f64> = None;
         let mut g = [0.0; 3 + MAX_ADDED];
         for k in 0..self.n_events {
@@ -464,11 +459,24 @@ impl EventLocator {
                 *gj = row[k];
             }
             let candidate = refinement_of(dirs[k], self.approach[k], &g[..=last], pts, t_tol);
-            if let Some(t) = candidate.filter(|t| *t < horizon && best.is_none_or(|b| *t < b)) {
+            if let Some(t) = candidate.filter(|t| best.is_none_or(|b| *t < b)) {
                 best = Some(t);
             }
         }
-        best
+        // Nothing after the end of the first sub-interval that shows a crossing matters.
+        let horizon = || {
+            (0..last)
+                .find(|&w| (0..self.n_events).any(|k| dirs[k].crossed(rows[w][k], rows[w + 1][k])))
+                .map_or(pts[last].0, |w| pts[w + 1].0)
+        };
+        best.filter(|t| *t < horizon())
+    }
+
+    /// The values at every probe point of `probes`, in time order (slots past its length
+    /// repeat the last point).
+    fn rows(&self, probes: &Probes) -> [&[f64]; 3 + MAX_ADDED] {
+        let pts = probes.points();
+        std::array::from_fn(|j| self.values_at(pts[j.min(pts.len() - 1)].1))
     }
 
     /// The values of the probe point `slot`.
@@ -497,32 +505,36 @@ impl EventLocator {
         H: EventHandler<S> + ?Sized,
     {
         let pts = probes.points();
-        let crossed_in = |loc: &Self, k: usize, dir: Direction| {
-            (0..pts.len() - 1).find(|&w| {
-                let g0 = loc.values_at(pts[w].1)[k];
-                dir.crossed(g0, loc.values_at(pts[w + 1].1)[k])
-            })
+        // The root searches write these while `rows` reads the probe values.
+        let (mut y_tmp, mut g_tmp) = (
+            std::mem::take(&mut self.y_tmp),
+            std::mem::take(&mut self.g_tmp),
+        );
+        let rows = self.rows(probes);
+        let rows = &rows[..pts.len()];
+        let crossed_in = |k: usize, dir: Direction| {
+            (0..pts.len() - 1).find(|&w| dir.crossed(rows[w][k], rows[w + 1][k]))
         };
         // Most steps have no crossing at all: one pass over the values says so cheaply.
-        let directions = handler.directions();
-        if !(0..self.n_events).any(|k| crossed_in(self, k, directions[k]).is_some()) {
+        let dirs = handler.directions();
+        if !(0..self.n_events).any(|k| crossed_in(k, dirs[k]).is_some()) {
+            self.y_tmp = y_tmp;
+            self.g_tmp = g_tmp;
             return None;
         }
         let mut first: Option<(usize, f64)> = None;
         for k in 0..self.n_events {
-            let dir = handler.directions()[k];
-            let Some(w) = crossed_in(self, k, dir) else {
+            let Some(w) = crossed_in(k, handler.directions()[k]) else {
                 continue;
             };
-            let ((lo, s_lo), (hi, s_hi)) = (pts[w], pts[w + 1]);
+            let ((lo, _), (hi, _)) = (pts[w], pts[w + 1]);
             if first.is_some_and(|(_, tf)| tf <= lo) {
                 continue;
             }
-            let (g_lo, g_hi) = (self.values_at(s_lo)[k], self.values_at(s_hi)[k]);
-            let (y_tmp, g_tmp) = (&mut self.y_tmp, &mut self.g_tmp);
+            let (g_lo, g_hi) = (rows[w][k], rows[w + 1][k]);
             let f = |tau: f64| {
-                stepper.interpolate(tau, y_tmp);
-                handler.values(sys, Probe::Search, tau, y_tmp, g_tmp);
+                stepper.interpolate(tau, &mut y_tmp);
+                handler.values(sys, Probe::Search, tau, &y_tmp, &mut g_tmp);
                 g_tmp[k]
             };
             let root = root::illinois(f, lo, g_lo, hi, g_hi, t_tol);
@@ -530,6 +542,8 @@ impl EventLocator {
                 first = Some((k, root));
             }
         }
+        self.y_tmp = y_tmp;
+        self.g_tmp = g_tmp;
         first
     }
 }
