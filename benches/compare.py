@@ -134,6 +134,20 @@ def maxrss_kib(cmd):
     return int(m.group(1)), wall
 
 
+def study_pair(spec, outs):
+    """Wall time of two independent 1-thread runs started together (the slower one's): what
+    two busy cores of this machine give with no sharing at all in the runner."""
+    for o in outs:
+        shutil.rmtree(o, ignore_errors=True)
+    t0 = time.perf_counter()
+    procs = [subprocess.Popen([TETHER, "study", "run", spec, "--out", o, "--threads", "1", "--force", "--quiet"],
+                              cwd=ROOT) for o in outs]
+    for q in procs:
+        if q.wait() != 0:
+            raise RuntimeError(f"study run {spec} (pair) failed")
+    return time.perf_counter() - t0
+
+
 def study_run(spec, threads, out):
     """Wall time and CPU time (user + sys of the child) of one study run."""
     shutil.rmtree(out, ignore_errors=True)
@@ -275,19 +289,30 @@ def main():
     # minute later gave 1.02-1.10). CPU time tells contention (more wall, same CPU) from work
     # the runner adds with a second thread (more CPU).
     runs = {1: [], 2: []}
+    pairs = []
     for rep in range(3):
         for threads in (1, 2):
             log(f"study 1000 cases, {threads} thread(s), repetition {rep + 1} ...")
             runs[threads].append(study_run(spec, threads, out))
+        log(f"study 1000 cases, two 1-thread processes side by side, repetition {rep + 1} ...")
+        pairs.append(study_pair(spec, [out + "-a", out + "-b"]))
     (t1, c1), (t2, c2) = min(runs[1]), min(runs[2])
+    tp = min(pairs)
     P("## 1000-case study (`tether study run benches/studies/bench-1k.toml`)\n")
-    P("Best of three runs each, interleaved 1, 2, 1, 2, 1, 2 threads; CPU = user + sys of that run.\n")
+    P("Best of three runs each, interleaved 1 thread, 2 threads, two 1-thread processes side by "
+      "side; CPU = user + sys of that run. The last row is the machine's own ceiling for two "
+      "busy cores: two processes that share nothing (its wall is the slower one's; its "
+      "efficiency is 1-thread wall / pair wall).\n")
     P("| threads | wall | CPU | cases/s | parallel efficiency | all walls |")
     P("|---|---|---|---|---|---|")
     walls = lambda n: ", ".join(f"{w:.2f}" for w, _ in runs[n])
     P(f"| 1 | {t1:.2f} s | {c1:.2f} s | {1000 / t1:.1f} | 1 | {walls(1)} |")
     P(f"| 2 | {t2:.2f} s | {c2:.2f} s | {1000 / t2:.1f} | {t1 / (2 * t2):.3f} | {walls(2)} |")
+    P(f"| 2 processes x 1 | {tp:.2f} s | - | {2000 / tp:.1f} | {t1 / tp:.3f} | "
+      f"{', '.join(f'{w:.2f}' for w in pairs)} |")
     P("")
+    P(f"2-thread efficiency against that ceiling: **{tp / (2 * t2):.3f}** (the runner's own "
+      f"overhead; {t1 / (2 * t2):.3f} against one core alone).\n")
     log("criterion: study batch64 + parquet_100k ...")
     st = criterion(["--warm-up-time", "1", "--measurement-time", "5"], pkg="tether-runner", bench="study")
     per_case = st.get("study/batch64", math.nan) / 64
