@@ -76,8 +76,11 @@ const FRACTION_SNAP: f64 = 1e-10;
 /// 3h/4 and h ([`StepSets`]). `Stats::rhs_evals` counts
 /// `nonlinear` calls. Controller: safety 0.9, ratio in [0.2, 5], exponent 1/4.
 /// An `interpolate` at ¼, ½ or ¾ of a step (the event locator's and the tracker's points)
-/// uses the step's sets; elsewhere (root finding) it computes them at θh (about 40 small
-/// matrix products).
+/// uses the step's sets; elsewhere (root finding, the tracker's dip search, the locator's
+/// refinement) it advances the solution at the nearest quarter of the step by the Taylor
+/// series on vectors ([`PhiBlock::advance`], a few dozen matrix–vector products), and only
+/// when that series declines (‖δA‖₁ > 4 with δ up to h/8) computes the φ-functions at θh
+/// (about 40 small matrix products).
 pub type ExpRk43 = Adaptive<ExpRk43Scheme>;
 
 /// The stages, error estimate and dense output of [`ExpRk43`].
@@ -111,8 +114,18 @@ pub struct ExpRk43Scheme {
     /// Dense output: y_prev, F, the ψ₂ and ψ₃ vectors, the step size.
     dense: [Vec<f64>; 4],
     dense_h: f64,
-    /// φ-functions at θh for `interpolate` (which takes `&self`).
-    interp: RefCell<(PhiBlock, PhiSet)>,
+    /// Scratch of `interpolate` (which takes `&self`).
+    interp: RefCell<Interp>,
+}
+
+/// What `interpolate` computes with away from the quarters of a step: the φ-functions at θh,
+/// or the solution at the nearest quarter and the one advanced from there.
+#[derive(Clone, Debug)]
+struct Interp {
+    block: PhiBlock,
+    ps: PhiSet,
+    x0: Vec<f64>,
+    x: Vec<f64>,
 }
 
 /// ψ at the quarters of one step size h: the stages use h/2 and h, the dense output at the
@@ -179,7 +192,12 @@ impl SchemeInfo for ExpRk43Scheme {
             err: v(),
             dense: [v(), v(), v(), v()],
             dense_h: 0.0,
-            interp: RefCell::new((PhiBlock::new(dim), PhiSet::new(dim))),
+            interp: RefCell::new(Interp {
+                block: PhiBlock::new(dim),
+                ps: PhiSet::new(dim),
+                x0: vec![0.0; dim],
+                x: vec![0.0; dim],
+            }),
         }
     }
     fn control() -> ControlParams {
@@ -387,7 +405,7 @@ impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
         if a_finite && all_finite(&self.n1) && all_finite(y) {
             self.refine(sys, t, y, stats);
         }
-        self.interp.borrow_mut().0.set(&self.a);
+        self.interp.borrow_mut().block.set(&self.a);
         self.f1.copy_from_slice(&self.n1);
         add_matvec(&self.a, y, &mut self.f1);
         self.dense[0].copy_from_slice(y);
@@ -448,19 +466,31 @@ impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
             return;
         }
         let mut guard = self.interp.borrow_mut();
-        let (block, ps) = &mut *guard;
+        let Interp { block, ps, x0, x } = &mut *guard;
         let d = [Some(&d1[..]), Some(&d2[..]), Some(&d3[..])];
         // The stepper's sets are those of the last attempted h, which is the accepted step's.
-        let kept = (self.sets.full.tau == self.dense_h)
-            .then(|| self.sets.at_fraction(theta))
-            .flatten();
-        match kept {
-            Some(set) => block.apply_add(set, d, out),
-            None => {
-                block.compute(theta * self.dense_h, ps);
-                block.apply_add(ps, d, out);
+        let sets = (self.sets.full.tau == self.dense_h).then_some(&self.sets);
+        if let Some(set) = sets.and_then(|s| s.at_fraction(theta)) {
+            block.apply_add(set, d, out);
+            return;
+        }
+        // From the nearest quarter of the step, whose ψ are at hand, by the series on vectors.
+        if let Some(sets) = sets {
+            let f = (4.0 * theta).round().clamp(0.0, 4.0) / 4.0;
+            x0.fill(0.0);
+            if let Some(set) = sets.at_fraction(f).or((f == 1.0).then_some(&sets.full)) {
+                block.apply_add(set, d, x0);
+            }
+            let h = self.dense_h;
+            if block.advance(f * h, x0, [d1, d2, d3], (theta - f) * h, x) {
+                for (o, xi) in out.iter_mut().zip(x.iter()) {
+                    *o += xi;
+                }
+                return;
             }
         }
+        block.compute(theta * self.dense_h, ps);
+        block.apply_add(ps, d, out);
     }
 }
 
@@ -604,6 +634,39 @@ mod tests {
         // (96 steps over [0, 4]), 5.7e-5 at 1e-6 and 7.1e-8 at 1e-10. A linear interpolant
         // would be off by ~1e-3.
         assert!(worst < 3e-6, "{worst}");
+    }
+
+    #[test]
+    fn dense_output_between_the_quarters() {
+        // Away from the quarters the dense output is advanced from the nearest quarter (or an
+        // end) by the vector series: on the split oscillator (linear, so the dense output is
+        // exact) it must match the exact flow from the step's start to round-off at every θ,
+        // including just past 0, on both sides of each quarter and just before 1; the steps
+        // are long (rtol 1e-6: about a radian each), so δ reaches h/8 of a stiff-ish block.
+        let mut sys = SplitOscillator::new(1.0, 0.5);
+        let mut st = ExpRk43::new(2, StepperOptions::with_tol(1e-6, 1e-6));
+        let init = sys.y0();
+        st.reset(&mut sys, 0.0, &init);
+        let (mut y, mut ex) = ([0.0; 2], [0.0; 2]);
+        let mut worst: f64 = 0.0;
+        let mut longest: f64 = 0.0;
+        while Stepper::<SplitOscillator>::t(&st) < 20.0 {
+            let y0 = Stepper::<SplitOscillator>::y(&st).to_vec();
+            st.step(&mut sys, 20.0).unwrap();
+            let a = Stepper::<SplitOscillator>::t_prev(&st);
+            let b = Stepper::<SplitOscillator>::t(&st);
+            longest = longest.max(b - a);
+            for q in [
+                1e-3, 0.1, 0.2, 0.3, 0.37, 0.45, 0.55, 0.61, 0.7, 0.8, 0.874, 0.9, 0.999,
+            ] {
+                let t = a + q * (b - a);
+                Stepper::<SplitOscillator>::interpolate(&st, t, &mut y);
+                sys.flow(&y0, t - a, &mut ex);
+                worst = worst.max((y[0] - ex[0]).abs()).max((y[1] - ex[1]).abs());
+            }
+        }
+        assert!(longest > 0.5, "steps too short to test anything: {longest}");
+        assert!(worst < 1e-10, "{worst}");
     }
 
     /// The first time in (0, `t_end`) at which y₀ crosses zero in direction `dir`, located on

@@ -24,6 +24,12 @@ const TAYLOR_TERMS: usize = 12;
 /// Largest ‖σA‖₁ at which the Taylor series is used.
 const SCALED_NORM: f64 = 0.5;
 
+/// Largest ‖δA‖₁ at which [`PhiBlock::advance`] sums its series (beyond, its terms grow to
+/// e⁴ ≈ 55 times the result before they fall, and rounding costs more than two digits).
+const ADVANCE_NORM: f64 = 4.0;
+/// Most terms [`PhiBlock::advance`] sums: at ‖δA‖₁ = 4 the 40th term is below 4⁴⁰/40! ≈ 10⁻²⁴.
+const ADVANCE_TERMS: usize = 40;
+
 /// ψ₀ = e^{τA}, ψ₁ … ψ₄ on the core block (m×m, row-major) for one τ, and the tail rows
 /// A_tail,core ψₖ₊₁ for k = 1, 2, 3 (t×m).
 #[derive(Clone, Debug)]
@@ -60,6 +66,9 @@ pub struct PhiBlock {
     gather: Vec<f64>,
     t1: Vec<f64>,
     t2: Vec<f64>,
+    /// Scratch vectors of [`Self::advance`] (length n).
+    deriv: Vec<f64>,
+    deriv_a: Vec<f64>,
 }
 
 impl PhiSet {
@@ -115,6 +124,8 @@ impl PhiBlock {
             gather: vec![0.0; n],
             t1: vec![0.0; n * n],
             t2: vec![0.0; n * n],
+            deriv: vec![0.0; n],
+            deriv_a: vec![0.0; n],
         }
     }
 
@@ -311,6 +322,92 @@ impl PhiBlock {
         out.e[..mm].copy_from_slice(&self.t1[..mm]);
     }
 
+    /// x(τ₀ + δ) of x' = A x + w₁ + τ w₂ + τ²/2 w₃ from x(τ₀) = `x0` (full-length vectors,
+    /// into `out`), by the Taylor series in δ on vectors: x⁽ʲ⁾(τ₀) = A x⁽ʲ⁻¹⁾(τ₀) plus the
+    /// forcing's j-th derivative, summed until two terms in a row are below 2⁻⁵³ of the sum.
+    /// About m² operations a term where [`Self::compute`] takes some forty m×m products: the
+    /// way to the solution at an arbitrary time from a nearby time whose ψ are at hand.
+    /// Returns false, with `out` unspecified, when ‖δA‖₁ > [`ADVANCE_NORM`] (the caller then
+    /// computes the ψ at τ₀ + δ) or the series has not converged in [`ADVANCE_TERMS`] terms.
+    pub fn advance(
+        &mut self,
+        tau0: f64,
+        x0: &[f64],
+        w: [&[f64]; 3],
+        delta: f64,
+        out: &mut [f64],
+    ) -> bool {
+        let reach = delta.abs() * self.norm1;
+        if reach.is_nan() || reach > ADVANCE_NORM {
+            return false;
+        }
+        let n = self.n;
+        out[..n].copy_from_slice(&x0[..n]);
+        // d = x'(τ₀); then each term's derivative from the last one's.
+        let mut d = std::mem::take(&mut self.deriv);
+        let mut ad = std::mem::take(&mut self.deriv_a);
+        self.mul_a(x0, &mut ad);
+        for i in 0..n {
+            d[i] = ad[i] + w[0][i] + tau0 * w[1][i] + 0.5 * tau0 * tau0 * w[2][i];
+        }
+        let mut coef = 1.0;
+        let mut small = 0;
+        let mut converged = false;
+        for j in 1..=ADVANCE_TERMS {
+            if j > 1 {
+                self.mul_a(&d, &mut ad);
+                // The forcing's derivatives: w₂ + τ₀ w₃ in the second, w₃ in the third.
+                let (f2, f3) = match j {
+                    2 => (1.0, tau0),
+                    3 => (0.0, 1.0),
+                    _ => (0.0, 0.0),
+                };
+                for i in 0..n {
+                    d[i] = ad[i] + f2 * w[1][i] + f3 * w[2][i];
+                }
+            }
+            coef *= delta / j as f64;
+            let (mut term_max, mut sum_max) = (0.0_f64, 0.0_f64);
+            for i in 0..n {
+                let term = coef * d[i];
+                out[i] += term;
+                term_max = term_max.max(term.abs());
+                sum_max = sum_max.max(out[i].abs());
+            }
+            small = if term_max <= 0.5 * f64::EPSILON * sum_max {
+                small + 1
+            } else {
+                0
+            };
+            if j >= 3 && small >= 2 {
+                converged = sum_max.is_finite();
+                break;
+            }
+        }
+        self.deriv = d;
+        self.deriv_a = ad;
+        converged
+    }
+
+    /// out = A v for a full-length v (core rows from the core block, tail rows from the tail
+    /// rows, zero elsewhere).
+    fn mul_a(&mut self, v: &[f64], out: &mut [f64]) {
+        let m = self.active.len();
+        for (gc, &jc) in self.gather[..m].iter_mut().zip(&self.active) {
+            *gc = v[jc];
+        }
+        out[..self.n].fill(0.0);
+        let g = &self.gather[..m];
+        let dot = |row: &[f64]| row.iter().zip(g).map(|(a, b)| a * b).sum::<f64>();
+        for (row, &ir) in self.a[..m * m].chunks_exact(m.max(1)).zip(&self.active) {
+            out[ir] = dot(row);
+        }
+        let t = self.tail.len();
+        for (row, &ir) in self.a_tail[..t * m].chunks_exact(m.max(1)).zip(&self.tail) {
+            out[ir] = dot(row);
+        }
+    }
+
     /// out += ψ₁ w₁ + ψ₂ w₂ + ψ₃ w₃ (full-length vectors) with the set `ps`; `None` stands for
     /// a zero vector.
     pub fn apply_add(&mut self, ps: &PhiSet, w: [Option<&[f64]>; 3], out: &mut [f64]) {
@@ -482,5 +579,66 @@ mod tests {
                 assert!(close(&added.tail[k][..2], &direct.tail[k][..2]), "tail {k}");
             }
         }
+    }
+
+    #[test]
+    fn advance_matches_the_phi_functions_at_the_new_time() {
+        // A damped oscillator core, one tail row and one inactive index (the tether's
+        // structure), with forcing in every component: x(τ₀ + δ) advanced from x(τ₀) by the
+        // vector series must equal x(τ₀ + δ) from the ψ at τ₀ + δ (an independent algorithm:
+        // scaling and squaring on matrices), forwards and backwards, up to ‖δA‖₁ = 4.
+        let w: f64 = 0.267;
+        let a = [
+            0.0,
+            1.0,
+            0.0,
+            0.0,
+            -w * w,
+            -0.096,
+            0.0,
+            0.0,
+            0.3,
+            0.7,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ];
+        let mut b = PhiBlock::new(4);
+        b.set(&a);
+        let w1 = [0.4, -1.3, 2.0, 0.8];
+        let w2 = [0.01, 0.05, -0.02, 0.003];
+        let w3 = [-1e-4, 2e-4, 3e-4, -5e-5];
+        let x_at = |b: &mut PhiBlock, tau: f64| {
+            let mut ps = PhiSet::new(4);
+            b.compute(tau, &mut ps);
+            let mut x = [0.0; 4];
+            b.apply_add(&ps, [Some(&w1), Some(&w2), Some(&w3)], &mut x);
+            x
+        };
+        let tau0 = 30.0;
+        let x0 = x_at(&mut b, tau0);
+        // ‖A‖₁ of the core is 1.096 (its second column), so δ reaches ±3.65 s.
+        let norm = b.norm1;
+        for delta in [1e-3, 0.7, -2.2, 4.0 / norm, -4.0 / norm] {
+            let want = x_at(&mut b, tau0 + delta);
+            let mut got = [0.0; 4];
+            assert!(
+                b.advance(tau0, &x0, [&w1, &w2, &w3], delta, &mut got),
+                "delta {delta}"
+            );
+            for i in 0..4 {
+                let tol = 1e-13 * want.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+                assert!(
+                    (got[i] - want[i]).abs() <= tol,
+                    "delta {delta} [{i}]: {got:?} vs {want:?}"
+                );
+            }
+        }
+        // Past ‖δA‖₁ = 4 it declines and the caller computes the ψ instead.
+        let mut out = [0.0; 4];
+        assert!(!b.advance(tau0, &x0, [&w1, &w2, &w3], 4.01 / norm, &mut out));
     }
 }
