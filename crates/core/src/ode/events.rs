@@ -369,8 +369,15 @@ impl EventLocator {
             let at = if tx < t_mid { 1 } else { 2 };
             self.probe_added(stepper, sys, handler, &mut probes, at, tx);
         }
-        self.refine(stepper, sys, t_tol, handler, &mut probes);
-        let first = self.earliest_root(stepper, sys, t_tol, handler, &probes);
+        // Most steps: no added probe and no function crossing or near one, so there is
+        // nothing to refine or to search (the same answer the two would give, found cheaply).
+        let quiet = probes.len == 3 && self.quiet_span(handler.directions());
+        let first = if quiet {
+            None
+        } else {
+            self.refine(stepper, sys, t_tol, handler, &mut probes);
+            self.earliest_root(stepper, sys, t_tol, handler, &probes)
+        };
         let pts = probes.points();
         let (s0, s1) = (pts[pts.len() - 2].1, pts[pts.len() - 1].1);
         for k in 0..self.n_events {
@@ -444,6 +451,21 @@ impl EventLocator {
                 .unwrap_or(probes.len);
             self.probe_added(stepper, sys, handler, probes, at, t);
         }
+    }
+
+    /// True when no event function crosses between the span's start, midpoint and end, and
+    /// none changes between two of them by more than its distance to zero
+    /// ([`Direction::may_hide_crossing`]): then [`Self::refine`] adds no point and
+    /// [`Self::earliest_root`] finds none.
+    fn quiet_span(&self, dirs: &[Direction]) -> bool {
+        let (gs, gm, ge) = (&self.g_start, &self.g_mid, &self.g_end);
+        (0..self.n_events).all(|k| {
+            let (d, a, b, c) = (dirs[k], gs[k], gm[k], ge[k]);
+            !(d.crossed(a, b)
+                || d.crossed(b, c)
+                || d.may_hide_crossing(a, b)
+                || d.may_hide_crossing(b, c))
+        })
     }
 
     /// The earliest refinement point of [`Self::refine`], if any.
