@@ -460,8 +460,15 @@ impl EventLocator {
     fn quiet_span(&self, dirs: &[Direction]) -> bool {
         let (gs, gm, ge) = (&self.g_start, &self.g_mid, &self.g_end);
         (0..self.n_events).all(|k| {
-            let (d, a, b, c) = (dirs[k], gs[k], gm[k], ge[k]);
-            !(d.crossed(a, b)
+            let (a, b, c) = (gs[k], gm[k], ge[k]);
+            // Whatever the direction: one strict sign throughout and changes no larger than
+            // the distance to zero (what nearly every function shows in nearly every step).
+            let far = a * b > 0.0
+                && b * c > 0.0
+                && a.abs().min(b.abs()) >= (b - a).abs()
+                && b.abs().min(c.abs()) >= (c - b).abs();
+            let d = dirs[k];
+            far || !(d.crossed(a, b)
                 || d.crossed(b, c)
                 || d.may_hide_crossing(a, b)
                 || d.may_hide_crossing(b, c))
