@@ -459,20 +459,7 @@ impl EventLocator {
     /// [`Self::earliest_root`] finds none.
     fn quiet_span(&self, dirs: &[Direction]) -> bool {
         let (gs, gm, ge) = (&self.g_start, &self.g_mid, &self.g_end);
-        (0..self.n_events).all(|k| {
-            let (a, b, c) = (gs[k], gm[k], ge[k]);
-            // Whatever the direction: one strict sign throughout and changes no larger than
-            // the distance to zero (what nearly every function shows in nearly every step).
-            let far = a * b > 0.0
-                && b * c > 0.0
-                && a.abs().min(b.abs()) >= (b - a).abs()
-                && b.abs().min(c.abs()) >= (c - b).abs();
-            let d = dirs[k];
-            far || !(d.crossed(a, b)
-                || d.crossed(b, c)
-                || d.may_hide_crossing(a, b)
-                || d.may_hide_crossing(b, c))
-        })
+        (0..self.n_events).all(|k| quiet(dirs[k], [gs[k], gm[k], ge[k]]))
     }
 
     /// The earliest refinement point of [`Self::refine`], if any.
@@ -575,6 +562,21 @@ impl EventLocator {
         self.g_tmp = g_tmp;
         first
     }
+}
+
+/// One function's part of [`EventLocator::quiet_span`]: with values `g` at a span's start,
+/// midpoint and end it neither crosses in direction `d` nor may hide a crossing.
+fn quiet(d: Direction, [a, b, c]: [f64; 3]) -> bool {
+    // Whatever the direction: one strict sign throughout and changes no larger than the
+    // distance to zero (what nearly every function shows in nearly every step).
+    let far = a * b > 0.0
+        && b * c > 0.0
+        && a.abs().min(b.abs()) >= (b - a).abs()
+        && b.abs().min(c.abs()) >= (c - b).abs();
+    far || !(d.crossed(a, b)
+        || d.crossed(b, c)
+        || d.may_hide_crossing(a, b)
+        || d.may_hide_crossing(b, c))
 }
 
 /// The earliest refinement point of one event function with values `g` at the probe times
@@ -947,6 +949,38 @@ mod tests {
         );
         // The next impact was found by continuing in the step of the apex.
         assert_eq!(Stepper::<FreeFall>::stats(&st).steps, steps_at_apex);
+    }
+
+    #[test]
+    fn a_quiet_span_is_one_the_refinement_and_the_root_search_leave_alone() {
+        // The fast path of `search` must give what the slow one would: for every direction and
+        // many value triples (exact zeros, tiny and large values, both signs), a triple called
+        // quiet has no crossing in either half and no refinement point, whatever `approach`.
+        use Direction::*;
+        let vals = [
+            -3.0, -1.0, -0.4, -1e-300, 0.0, 1e-300, 0.3, 0.9, 1.0, 1.1, 2.5, 7.0,
+        ];
+        let pts = [(0.0, Slot::Start), (0.5, Slot::Mid), (1.0, Slot::End)];
+        let mut quiet_count = 0;
+        for d in [Rising, Falling, Either, FallingOrLeavingZero] {
+            for &a in &vals {
+                for &b in &vals {
+                    for &c in &vals {
+                        if !quiet(d, [a, b, c]) {
+                            continue;
+                        }
+                        quiet_count += 1;
+                        assert!(!d.crossed(a, b) && !d.crossed(b, c), "{d:?} {a} {b} {c}");
+                        for approach in [false, true] {
+                            let r = refinement_of(d, approach, &[a, b, c], &pts, 1e-9);
+                            assert!(r.is_none(), "{d:?} {a} {b} {c}: {r:?}");
+                        }
+                    }
+                }
+            }
+        }
+        // The test sees both sides: some triples are quiet, most of this grid is not.
+        assert!(quiet_count > 100 && quiet_count < 4 * 12 * 12 * 12 / 2, "{quiet_count}");
     }
 
     #[test]
