@@ -594,10 +594,23 @@ fn a_full_disk_names_the_part_and_leaves_a_true_manifest_and_no_temporaries() {
     let (_, v) = status(&out);
     let _ = Command::new("umount").arg(s(&disk)).status();
     assert_eq!(o.status.code(), Some(1), "a runtime fault: {err}");
-    assert!(
-        err.contains("part 0 (case ids 0..4)") && err.contains("No space left"),
-        "{err}"
-    );
+    // Which part meets the full disk first depends on timing (journals share the space);
+    // the message must name that part with its own case ids.
+    assert!(err.contains("No space left"), "{err}");
+    let named = err.split("part ").skip(1).find_map(|rest| {
+        let (p, rest) = rest.split_once(" (case ids ")?;
+        let (a, rest) = rest.split_once("..")?;
+        let (b, _) = rest.split_once(')')?;
+        Some((
+            p.parse::<u64>().ok()?,
+            a.parse::<u64>().ok()?,
+            b.parse::<u64>().ok()?,
+        ))
+    });
+    let Some((p, a, b)) = named else {
+        panic!("no part named: {err}");
+    };
+    assert_eq!((a, b), (4 * p, 4 * p + 4), "{err}");
     assert!(tmp.is_empty(), "stray temporaries: {tmp:?}");
     assert_eq!(v["problems"].as_array().map(Vec::len), Some(0), "{v}");
     if let Some(m) = manifest {

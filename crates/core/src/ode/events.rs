@@ -980,7 +980,10 @@ mod tests {
             }
         }
         // The test sees both sides: some triples are quiet, most of this grid is not.
-        assert!(quiet_count > 100 && quiet_count < 4 * 12 * 12 * 12 / 2, "{quiet_count}");
+        assert!(
+            quiet_count > 100 && quiet_count < 4 * 12 * 12 * 12 / 2,
+            "{quiet_count}"
+        );
     }
 
     #[test]
