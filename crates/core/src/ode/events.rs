@@ -531,13 +531,6 @@ impl EventLocator {
         let crossed_in = |k: usize, dir: Direction| {
             (0..pts.len() - 1).find(|&w| dir.crossed(rows[w][k], rows[w + 1][k]))
         };
-        // Most steps have no crossing at all: one pass over the values says so cheaply.
-        let dirs = handler.directions();
-        if !(0..self.n_events).any(|k| crossed_in(k, dirs[k]).is_some()) {
-            self.y_tmp = y_tmp;
-            self.g_tmp = g_tmp;
-            return None;
-        }
         let mut first: Option<(usize, f64)> = None;
         for k in 0..self.n_events {
             let Some(w) = crossed_in(k, handler.directions()[k]) else {
