@@ -134,14 +134,18 @@ def maxrss_kib(cmd):
     return int(m.group(1)), wall
 
 
+def study_cmd(spec, threads, out):
+    """`tether study run` of `spec` into a fresh `out` on `threads` threads, quietly."""
+    return [TETHER, "study", "run", spec, "--out", out, "--threads", str(threads), "--force", "--quiet"]
+
+
 def study_pair(spec, outs):
     """Wall time of two independent 1-thread runs started together (the slower one's): what
     two busy cores of this machine give with no sharing at all in the runner."""
     for o in outs:
         shutil.rmtree(o, ignore_errors=True)
     t0 = time.perf_counter()
-    procs = [subprocess.Popen([TETHER, "study", "run", spec, "--out", o, "--threads", "1", "--force", "--quiet"],
-                              cwd=ROOT) for o in outs]
+    procs = [subprocess.Popen(study_cmd(spec, 1, o), cwd=ROOT) for o in outs]
     for q in procs:
         if q.wait() != 0:
             raise RuntimeError(f"study run {spec} (pair) failed")
@@ -153,7 +157,7 @@ def study_run(spec, threads, out):
     shutil.rmtree(out, ignore_errors=True)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    sh([TETHER, "study", "run", spec, "--out", out, "--threads", str(threads), "--force", "--quiet"])
+    sh(study_cmd(spec, threads, out))
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -338,7 +342,7 @@ def main():
         log(f"study mem-{n} ...")
         o = os.path.join(tempfile.gettempdir(), f"tether-bench-mem-{n}")
         shutil.rmtree(o, ignore_errors=True)
-        kib, wall = maxrss_kib([TETHER, "study", "run", f"benches/studies/mem-{n}.toml", "--out", o, "--threads", "2", "--force", "--quiet"])
+        kib, wall = maxrss_kib(study_cmd(f"benches/studies/mem-{n}.toml", 2, o))
         rss[n] = kib
         shutil.rmtree(o, ignore_errors=True)
         P(f"| {n} | {wall:.1f} s | {kib / 1024:.1f} MiB |")

@@ -306,9 +306,8 @@ impl<'m> EventHandler<ScaledSystem<'m>> for Tracker<'m> {
     }
 
     /// Extremes inside the span (the tension-dip search's points before the first event, then
-    /// the interior points), the
-    /// trajectory samples up to the first event, and the extremes at the step end when no
-    /// event came first.
+    /// the interior points), the trajectory samples up to the first event, and the extremes at
+    /// the step end when no event came first.
     fn after_step<St: Stepper<ScaledSystem<'m>> + ?Sized>(
         &mut self,
         sys: &mut ScaledSystem<'m>,
