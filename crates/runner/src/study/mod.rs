@@ -11,7 +11,7 @@
 //! seed = 1                    # study seed (u64)
 //! design = "latin_hypercube"  # monte_carlo (mc, default) | latin_hypercube (lhs) | sobol
 //! cases = 1000                # without [sweep]; with one: replicates = R per cell
-//! cases_per_part = 256        # optional: rows per part file (default ceil(N/16) in 16..=1024)
+//! cases_per_part = 256        # optional: rows per part file (default ceil(N/16) in 16..=256)
 //! wall_limit_s = 60           # per-case wall-clock limit, default 600 s (such cases end as
 //!                             # `timeout`; only a case that hits it depends on machine speed)
 //!

@@ -500,9 +500,15 @@ fn tail_to_table(tail: &Tail, t: &mut toml::Table) {
     }
 }
 
-/// Default cases per part file: ⌈total/16⌉ clamped to 16..=1024.
+/// Default cases per part file: ⌈total/16⌉ clamped to 16..=256, and never so few that the study
+/// needs more than `MAX_PARTS` part files (then the next power of two that fits, so a power-of-two
+/// study keeps power-of-two parts).
+///
+/// The cap bounds the writer's memory: an open part's rows and its Parquet encoding grow with the
+/// part (about 1 kB per row in all), so a study's peak memory stops growing at 4096 cases.
 pub fn default_cases_per_part(total: u64) -> u64 {
-    total.div_ceil(16).clamp(16, 1024)
+    let fits = total.div_ceil(super::exec::MAX_PARTS).next_power_of_two();
+    total.div_ceil(16).clamp(16, 256).max(fits)
 }
 
 /// The case counts of a study.
@@ -1751,6 +1757,39 @@ mod tests {
             axis_values(0.0, 1.0, 4),
             [0.0, 0.333333333, 0.666666667, 1.0]
         );
+    }
+
+    #[test]
+    fn default_parts_are_small_powers_of_two_and_always_fit() {
+        // Small and mid-sized studies: ⌈N/16⌉ within 16..=256.
+        assert_eq!(default_cases_per_part(1), 16);
+        assert_eq!(default_cases_per_part(1000), 63);
+        assert_eq!(default_cases_per_part(4096), 256);
+        assert_eq!(default_cases_per_part(100_000), 256);
+        let max = super::super::exec::MAX_PARTS;
+        for total in [
+            1u64,
+            255,
+            4096,
+            1 << 20,
+            256 * max,
+            256 * max + 1,
+            1_000_000_000_000,
+            1 << 40,
+            u64::MAX / 2,
+        ] {
+            let cpp = default_cases_per_part(total);
+            assert!(
+                total.div_ceil(cpp) <= max,
+                "{total} cases in parts of {cpp}"
+            );
+            if total.is_power_of_two() {
+                assert!(cpp.is_power_of_two(), "{total} cases in parts of {cpp}");
+            }
+            if total <= 256 * max {
+                assert!(cpp <= 256, "{total} cases in parts of {cpp}");
+            }
+        }
     }
 
     const SPEC: &str = r#"
