@@ -153,14 +153,58 @@ impl Expo {
     }
 }
 
-/// One piece `[s_a, s_a + w]` (m) of the tether inside one band: unscaled
-/// density `rho_a` (kg/m^3) at `s_a` and its exponential factors.
+/// One piece `[s_a, s_b]` (m, width `w = s_b - s_a`) of the tether inside one
+/// band: unscaled density `rho_a` (kg/m^3) at `s_a`, its exponential factors,
+/// and whether it is the last piece (`s_b = l`).
 #[derive(Clone, Copy)]
 struct Piece {
     s_a: f64,
+    s_b: f64,
     w: f64,
     rho_a: f64,
     e: Expo,
+    last: bool,
+}
+
+/// The start of a tether in the density table ([`Atmosphere::exit_point`]):
+/// its altitude (m), the band containing it and the unscaled density there
+/// (kg/m^3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExitPoint {
+    altitude_m: f64,
+    band: usize,
+    rho: f64,
+}
+
+/// One sine weight `sin(g s + c)` of [`Atmosphere::tether_integrals_with_phases`]:
+/// wavenumber `g` (1/m), phase `c` (rad) at `s = 0`, and the sine and cosine
+/// of the phase at both ends of the tether, `c` at `s = 0` and `g l + c` at
+/// `s = l`. A caller that already has those (the model: they are its mode
+/// shapes at the drum exit and at the satellite) passes them in; the walk then
+/// evaluates the phase only where the tether crosses a band edge.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SineWeight {
+    /// Wavenumber `g`, 1/m.
+    pub wavenumber_per_m: f64,
+    /// Phase `c` at `s = 0`, rad.
+    pub phase_rad: f64,
+    /// `(sin c, cos c)`.
+    pub start: (f64, f64),
+    /// `(sin(g l + c), cos(g l + c))` for the tether length `l` it is used with.
+    pub end: (f64, f64),
+}
+
+impl SineWeight {
+    /// The weight `sin(g s + c)` on a tether of length `l` (m), its end phases
+    /// from `f64::sin_cos`.
+    pub fn new(wavenumber_per_m: f64, phase_rad: f64, l: f64) -> Self {
+        Self {
+            wavenumber_per_m,
+            phase_rad,
+            start: phase_rad.sin_cos(),
+            end: (wavenumber_per_m * l + phase_rad).sin_cos(),
+        }
+    }
 }
 
 impl Default for Atmosphere {
@@ -296,14 +340,26 @@ impl Atmosphere {
         self.scale * self.rho0[k] * (-(altitude_m - self.base[k]) * self.inv_h[k]).exp()
     }
 
+    /// Where a tether starting at `altitude_m` (m) starts in the table: its
+    /// band and the (unscaled) density there, looked up once for every walk
+    /// from that altitude (the drum exit's altitude is constant over a run).
+    pub fn exit_point(&self, altitude_m: f64) -> ExitPoint {
+        let band = self.band_index(altitude_m);
+        ExitPoint {
+            altitude_m,
+            band,
+            rho: self.rho0[band] * (-(altitude_m - self.base[band]) * self.inv_h[band]).exp(),
+        }
+    }
+
     /// Calls `f` for each piece of `[0, l]` lying in one band, in order of
     /// increasing `s`. Complete band crossings use the precomputed factors, so
-    /// only the first and the last piece cost an `expm1` each (and a tether
-    /// inside a single band one `exp` more). Requires `l > 0` and finite
-    /// inputs.
+    /// only the first and the last piece cost an `expm1` each. Requires `l > 0`
+    /// and finite inputs.
     #[inline(always)]
-    fn for_each_piece(&self, h_exit: f64, kappa: f64, l: f64, mut f: impl FnMut(Piece)) {
-        let mut k = self.band_index(h_exit);
+    fn for_each_piece(&self, start: &ExitPoint, kappa: f64, l: f64, mut f: impl FnMut(Piece)) {
+        let h_exit = start.altitude_m;
+        let mut k = start.band;
         let mut s_a = 0.0;
         let mut rho_a = 0.0;
         let mut first = true;
@@ -342,11 +398,18 @@ impl Atmosphere {
                 e
             } else {
                 if first {
-                    rho_a = self.rho0[k] * (-(h_exit - self.base[k]) * self.inv_h[k]).exp();
+                    rho_a = start.rho;
                 }
                 Expo::new(kappa * self.inv_h[k] * w)
             };
-            f(Piece { s_a, w, rho_a, e });
+            f(Piece {
+                s_a,
+                s_b,
+                w,
+                rho_a,
+                e,
+                last,
+            });
             if last {
                 return;
             }
@@ -374,7 +437,9 @@ impl Atmosphere {
     ///   `modes[k] = (g_k, c_k)` with `g_k` in 1/m and `c_k` in rad,
     ///
     /// all including the scale factor. Entries of `out` past `2 + modes.len()`
-    /// are left untouched.
+    /// are left untouched. The same as
+    /// [`Atmosphere::tether_integrals_with_phases`] with the end phases of each
+    /// mode evaluated here.
     ///
     /// Computed in closed form, band by band, with forms that avoid
     /// cancellation for small `kappa * l / H` and `g * l` (horizontal tethers,
@@ -392,11 +457,6 @@ impl Atmosphere {
     /// zeros; a scale factor of 0 gives zeros without evaluating anything; a
     /// negative or NaN `l`, or non-finite `h_exit`/`kappa`, gives NaN; NaN in a
     /// mode gives NaN for that mode.
-    ///
-    /// Cost: two `expm1` (plus one `exp` if the tether lies in a single band)
-    /// and, per mode, one table-driven `sin_cos` per band crossed plus one;
-    /// modes are processed two at a time (SIMD-friendly), in passes of up to
-    /// 8 modes over the bands. No allocation.
     ///
     /// # Panics
     ///
@@ -416,41 +476,101 @@ impl Atmosphere {
             out.len(),
             modes.len()
         );
+        let weight = |&(g, c): &(f64, f64)| SineWeight {
+            wavenumber_per_m: g,
+            phase_rad: c,
+            start: self.trig.sin_cos(c),
+            end: self.trig.sin_cos(g * l + c),
+        };
+        let mut weights = [SineWeight::new(0.0, 0.0, 0.0); MODE_CHUNK];
+        let mut chunks = modes.chunks(MODE_CHUNK);
+        let first = chunks.next().unwrap_or(&[]);
+        for (w, m) in weights.iter_mut().zip(first) {
+            *w = weight(m);
+        }
+        let exit = self.exit_point(h_exit);
+        self.tether_integrals_with_phases(&exit, kappa, l, &weights[..first.len()], out);
+        // More than MODE_CHUNK modes: one more walk per chunk, its plain and
+        // first-moment integrals (the same again) discarded.
+        let mut done = 2 + first.len();
+        let mut scratch = [0.0; 2 + MODE_CHUNK];
+        for chunk in chunks {
+            for (w, m) in weights.iter_mut().zip(chunk) {
+                *w = weight(m);
+            }
+            let n = chunk.len();
+            self.tether_integrals_with_phases(&exit, kappa, l, &weights[..n], &mut scratch);
+            out[done..done + n].copy_from_slice(&scratch[2..2 + n]);
+            done += n;
+        }
+    }
+
+    /// [`Atmosphere::tether_integrals`] with each sine weight given as a
+    /// [`SineWeight`] (its phases at both ends already evaluated; at most 8
+    /// of them), returning the density (kg/m^3, including
+    /// the scale factor) at the far end `s = l`, `h(l) = h_exit - kappa l`:
+    /// the last piece's own density law there, so the caller needs no
+    /// separate [`Atmosphere::density`] (they agree except exactly on an
+    /// edge crossed upwards, where this is the top of the lower band). `l == 0`
+    /// returns [`Atmosphere::density`] at `h_exit`, scale 0 returns 0, invalid
+    /// input NaN.
+    ///
+    /// Cost: one `expm1` per end piece (one in all for a tether inside a single
+    /// band) and, per mode pair, one table-driven `sin_cos` per band edge
+    /// crossed (none inside a single band). Modes go two at a time
+    /// (SIMD-friendly). No allocation.
+    ///
+    /// # Panics
+    ///
+    /// If `out.len() < 2 + weights.len()` or `weights.len() > 8`.
+    pub fn tether_integrals_with_phases(
+        &self,
+        exit: &ExitPoint,
+        kappa: f64,
+        l: f64,
+        weights: &[SineWeight],
+        out: &mut [f64],
+    ) -> f64 {
+        let n_out = 2 + weights.len();
+        assert!(
+            out.len() >= n_out && weights.len() <= MODE_CHUNK,
+            "tether_integrals: out has {} entries, needs 2 + {} modes (at most {MODE_CHUNK})",
+            out.len(),
+            weights.len()
+        );
         let out = &mut out[..n_out];
-        if self.scale == 0.0 || l == 0.0 {
+        let h_exit = exit.altitude_m;
+        if self.scale == 0.0 {
             out.fill(0.0);
-            return;
+            return 0.0;
+        }
+        if l == 0.0 {
+            out.fill(0.0);
+            return self.scale * exit.rho;
         }
         if !(l > 0.0 && h_exit.is_finite() && kappa.is_finite()) {
             out.fill(f64::NAN);
-            return;
+            return f64::NAN;
         }
         let scale = self.scale;
         let (out01, out_modes) = out.split_at_mut(2);
-
-        let first_len = modes.len().min(MODE_CHUNK);
-        let mut state = ModeChunk::new(&modes[..first_len], &self.trig);
+        let mut state = ModeChunk::new(weights);
         let (mut i0, mut i1) = (0.0, 0.0);
-        self.for_each_piece(h_exit, kappa, l, |p| {
+        let mut rho_far = 0.0;
+        self.for_each_piece(exit, kappa, l, |p| {
             // ∫_0^w e^{x t/w} dt = w E1(x);  ∫_0^w t e^{x t/w} dt = w^2 F(x).
             let rw = p.rho_a * p.w;
             i0 += rw * p.e.e1;
             i1 += rw * (p.s_a * p.e.e1 + p.w * p.e.f);
             state.add_piece(&p, &self.trig);
+            if p.last {
+                rho_far = p.rho_a * (1.0 + p.e.em);
+            }
         });
         out01[0] = scale * i0;
         out01[1] = scale * i1;
-        state.write(scale, &mut out_modes[..first_len]);
-
-        // More than MODE_CHUNK modes: further passes over the bands.
-        for (chunk, out_chunk) in modes[first_len..]
-            .chunks(MODE_CHUNK)
-            .zip(out_modes[first_len..].chunks_mut(MODE_CHUNK))
-        {
-            let mut state = ModeChunk::new(chunk, &self.trig);
-            self.for_each_piece(h_exit, kappa, l, |p| state.add_piece(&p, &self.trig));
-            state.write(scale, out_chunk);
-        }
+        state.write(scale, out_modes);
+        scale * rho_far
     }
 }
 
@@ -475,54 +595,57 @@ fn e1_series_im(x: f64, y: f64, sp: f64, cp: f64) -> f64 {
 }
 
 /// Running state of up to [`MODE_CHUNK`] sine integrals while walking the
-/// bands: wavenumber, `sin`/`cos` of the phase at the current piece start, and
-/// the accumulated integral.
+/// bands: wavenumber and phase at `s = 0`, `sin`/`cos` of the phase at the
+/// current piece start and at the far end, and the accumulated integral.
 struct ModeChunk {
     n: usize,
     g: [f64; MODE_CHUNK],
+    c: [f64; MODE_CHUNK],
     sin_p: [f64; MODE_CHUNK],
     cos_p: [f64; MODE_CHUNK],
+    sin_end: [f64; MODE_CHUNK],
+    cos_end: [f64; MODE_CHUNK],
     acc: [f64; MODE_CHUNK],
 }
 
 impl ModeChunk {
-    /// State at `s = 0` (phase `c_k`) for `modes.len() <= MODE_CHUNK` modes;
-    /// an odd count is padded with a copy of the last mode (never written out).
+    /// State at `s = 0` for `weights.len() <= MODE_CHUNK` modes; an odd count
+    /// is padded with a copy of the last mode (never written out).
     #[inline(always)]
-    fn new(modes: &[(f64, f64)], trig: &TrigTable) -> Self {
+    fn new(weights: &[SineWeight]) -> Self {
         let mut st = Self {
-            n: modes.len(),
+            n: weights.len(),
             g: [0.0; MODE_CHUNK],
+            c: [0.0; MODE_CHUNK],
             sin_p: [0.0; MODE_CHUNK],
             cos_p: [0.0; MODE_CHUNK],
+            sin_end: [0.0; MODE_CHUNK],
+            cos_end: [0.0; MODE_CHUNK],
             acc: [0.0; MODE_CHUNK],
         };
-        for (j, &(g, c)) in modes.iter().enumerate() {
-            let (s, co) = trig.sin_cos(c);
-            st.g[j] = g;
-            st.sin_p[j] = s;
-            st.cos_p[j] = co;
-        }
-        if modes.len() % 2 == 1 {
-            let j = modes.len();
-            st.g[j] = st.g[j - 1];
-            st.sin_p[j] = st.sin_p[j - 1];
-            st.cos_p[j] = st.cos_p[j - 1];
+        let padded = weights.len() + weights.len() % 2;
+        for j in 0..padded {
+            let w = &weights[j.min(weights.len() - 1)];
+            st.g[j] = w.wavenumber_per_m;
+            st.c[j] = w.phase_rad;
+            (st.sin_p[j], st.cos_p[j]) = w.start;
+            (st.sin_end[j], st.cos_end[j]) = w.end;
         }
         st
     }
 
     /// Adds `rho_a ∫_0^w e^{x t / w} sin(phi + g t) dt` for every mode, then
-    /// advances the phases by `g w`. Modes go two at a time through
-    /// lane-wise code that the compiler packs into SIMD registers.
+    /// moves the phases to the piece's end: the far end's given phase for the
+    /// last piece, else `g s_b + c` by the table. Modes go two at a time
+    /// through lane-wise code that the compiler packs into SIMD registers.
     ///
     /// With `z = x + i y`, `y = g w`, `P = e^{i phi}`, `P' = e^{i (phi + y)}`
     /// the integral is `rho_a w Im[P E1(z)] = rho_a w Im[(e^x P' - P) / z]`.
     /// For `|z| >= 1/4` the second form loses at most a factor ~10 to
-    /// cancellation (`|e^z - 1| >= 0.22` there); for `|z| < 1/4`, `E1 = 1 + z G(z)` with `G` from its
-    /// Taylor series keeps full relative precision (e.g. `Im E1 ≈ y/2`).
-    /// `e^{iy}` comes from the half angle (`cos y - 1 = -2 sin^2(y/2)`), so
-    /// small rotations stay exact to rounding.
+    /// cancellation (`|e^z - 1| >= 0.22` there, and `P`, `P'` are each within
+    /// about 1 ulp); for `|z| < 1/4`, `E1 = 1 + z G(z)` with `G` from its
+    /// Taylor series keeps full relative precision (e.g. `Im E1 ≈ y/2`) and
+    /// needs `P` alone.
     #[inline(always)]
     fn add_piece(&mut self, p: &Piece, trig: &TrigTable) {
         let (w, x) = (p.w, p.e.x);
@@ -535,20 +658,16 @@ impl ModeChunk {
         while j < self.n {
             let g = [self.g[j], self.g[j + 1]];
             let y = [g[0] * w, g[1] * w];
-            let (sh, ch) = trig.sin_cos2([0.5 * y[0], 0.5 * y[1]]);
-            let sin_y = [2.0 * sh[0] * ch[0], 2.0 * sh[1] * ch[1]];
-            let cos_y_m1 = [-2.0 * sh[0] * sh[0], -2.0 * sh[1] * sh[1]];
+            let (sp1, cp1) = if p.last {
+                (
+                    [self.sin_end[j], self.sin_end[j + 1]],
+                    [self.cos_end[j], self.cos_end[j + 1]],
+                )
+            } else {
+                trig.sin_cos2([g[0] * p.s_b + self.c[j], g[1] * p.s_b + self.c[j + 1]])
+            };
             let sp = [self.sin_p[j], self.sin_p[j + 1]];
             let cp = [self.cos_p[j], self.cos_p[j + 1]];
-            // P' = P e^{iy}, written as corrections so tiny y changes nothing.
-            let sp1 = [
-                sp[0] + (sp[0] * cos_y_m1[0] + cp[0] * sin_y[0]),
-                sp[1] + (sp[1] * cos_y_m1[1] + cp[1] * sin_y[1]),
-            ];
-            let cp1 = [
-                cp[0] + (cp[0] * cos_y_m1[0] - sp[0] * sin_y[0]),
-                cp[1] + (cp[1] * cos_y_m1[1] - sp[1] * sin_y[1]),
-            ];
             let r2 = [x2 + y[0] * y[0], x2 + y[1] * y[1]];
             if r2[0] >= G_SERIES_MAX2 && r2[1] >= G_SERIES_MAX2 {
                 // Im[(e^x P' - P) (x - i y)] / |z|^2.
@@ -947,6 +1066,69 @@ mod tests {
             "random property: worst relative error of I0, I1 {:e}; of sine integrals / L1 {:e}",
             worst[0], worst[1]
         );
+    }
+
+    #[test]
+    fn given_end_phases_and_the_far_end_density() {
+        // `tether_integrals_with_phases` with end phases from libm equals the
+        // (g, c) form (which evaluates them with the table), and returns the
+        // density at h(l) = h_exit - kappa l: the model's satellite density.
+        let mut uniform = crate::trig::test_uniform(0x5EED_0F_FA4E);
+        let atm = Atmosphere::vallado().with_scale(1.7);
+        for i in 0..2000 {
+            let h = -10e3 + 1.21e6 * uniform();
+            let kappa = if i % 7 == 0 {
+                0.0
+            } else {
+                (uniform() - 0.5) * 2.02
+            };
+            let l = 10f64.powf(5.0 * uniform());
+            let modes: Vec<(f64, f64)> = (0..1 + i % 8)
+                .map(|_| (1e-5 * 30f64.powf(uniform()), (uniform() - 0.5) * 6.0))
+                .collect();
+            let weights: Vec<SineWeight> = modes
+                .iter()
+                .map(|&(g, c)| SineWeight::new(g, c, l))
+                .collect();
+            let mut a = vec![0.0; 2 + modes.len()];
+            let mut b = a.clone();
+            atm.tether_integrals(h, kappa, l, &modes, &mut a);
+            let far =
+                atm.tether_integrals_with_phases(&atm.exit_point(h), kappa, l, &weights, &mut b);
+            let (_, l1) = reference(&atm, h, kappa, l, &modes);
+            for k in 0..a.len() {
+                assert!(
+                    (a[k] - b[k]).abs() <= 1e-13 * l1[k],
+                    "{h} {kappa} {l}: out[{k}] {} vs {}",
+                    a[k],
+                    b[k]
+                );
+            }
+            let h_far = h - kappa * l;
+            let edge_above = atm.base.iter().any(|&e| (e - h_far).abs() < 1e-3);
+            if !edge_above {
+                let rel = far / atm.density(h_far) - 1.0;
+                assert!(
+                    rel.abs() < 1e-13,
+                    "{h} {kappa} {l}: far-end density {rel:e}"
+                );
+            }
+        }
+        let w = [SineWeight::new(1e-4, 0.3, 0.0)];
+        let mut out = [1.0; 3];
+        assert_eq!(
+            atm.tether_integrals_with_phases(&atm.exit_point(2e5), 1.0, 0.0, &w, &mut out),
+            atm.density(2e5)
+        );
+        assert_eq!(out, [0.0; 3]);
+        let off = atm.clone().with_scale(0.0);
+        assert_eq!(
+            off.tether_integrals_with_phases(&off.exit_point(2e5), 1.0, 1e3, &w, &mut out),
+            0.0
+        );
+        assert!(atm
+            .tether_integrals_with_phases(&atm.exit_point(2e5), f64::NAN, 1e3, &w, &mut out)
+            .is_nan());
     }
 
     #[test]

@@ -5,7 +5,7 @@
 //!
 //! The state vector (physical, SI) is laid out by [`StateLayout`].
 
-use crate::atmosphere::Atmosphere;
+use crate::atmosphere::{Atmosphere, ExitPoint, SineWeight};
 use crate::params::{GravityModel, Params, TensionModel, TensionStation};
 use crate::state::StateLayout;
 use crate::trig::TrigTable;
@@ -265,6 +265,8 @@ struct Loads<'a, const N: usize> {
 struct MassIntegrals<const N: usize> {
     /// Material coordinate of the drum exit x_e = L − ℓ [m].
     xe: f64,
+    /// sin(g_i x_e) [-].
+    se: [f64; N],
     /// cos(g_i x_e) [-].
     ce: [f64; N],
     /// Φ_i = ∫ φ_i dx over the deployed part [m].
@@ -321,6 +323,8 @@ pub struct Model {
     minv: Vec<f64>,
     minv_locked: Vec<f64>,
     atm: Atmosphere,
+    /// The drum exit (orbit altitude) in `atm`'s table.
+    exit: ExitPoint,
     trig: TrigTable,
     /// m + ρL + J/r² [kg].
     m_total: f64,
@@ -332,6 +336,12 @@ pub struct Model {
     ga: [f64; MAXM],
     sin1a: [f64; MAXM],
     cos1a: [f64; MAXM],
+    /// 1/g_i [m].
+    inv_ga: [f64; MAXM],
+    /// [`PairInv`] of each pair of wavenumbers.
+    pair_inv: [[PairInv; MAXM]; MAXM],
+    /// F/E, the time constant of the tether's strain damping [s].
+    strain_damping_time_s: f64,
     ka: [[f64; MAXM]; MAXM],
     minv_a: [[f64; MAXN]; MAXN],
     minv_locked_a: [[f64; MAXM]; MAXM],
@@ -366,7 +376,19 @@ impl Model {
         }
         let minv_locked = invert(&mqq, nu);
         let (gl_x, gl_w) = gauss_legendre();
+        let atm = Atmosphere::vallado().with_scale(p.environment.density_scale);
+        let exit = atm.exit_point(p.orbit.altitude_m);
+        let inv_g: Vec<f64> = g.iter().map(|gi| 1.0 / gi).collect();
+        let mut pair_inv = [[PairInv::default(); MAXM]; MAXM];
+        for (i, row) in pair_inv.iter_mut().enumerate().take(nu) {
+            for (j, inv) in row.iter_mut().enumerate().take(nu) {
+                *inv = PairInv::new(g[i], g[j]);
+            }
+        }
         Model {
+            inv_ga: padded(&inv_g),
+            pair_inv,
+            strain_damping_time_s: fa / ea,
             ga: padded(&g),
             sin1a: padded(&sin1),
             cos1a: padded(&cos1),
@@ -385,7 +407,8 @@ impl Model {
             stiffness,
             minv,
             minv_locked,
-            atm: Atmosphere::vallado().with_scale(p.environment.density_scale),
+            atm,
+            exit,
             trig: TrigTable::new(),
             m_total,
             ea,
@@ -761,7 +784,7 @@ impl Model {
             let mut el = 0.0;
             for j in 0..N {
                 let k = self.ka[i][j];
-                el += k * c.q[j] + k * (self.fa / self.ea) * c.uq[j];
+                el += k * c.q[j] + k * self.strain_damping_time_s * c.uq[j];
             }
             rhs[i + 1] =
                 f.kin * ints.i3i[i] + f.grav.modal[i] + f.aero.modal[i] + f.tau * self.sin1a[i]
@@ -861,8 +884,9 @@ impl Model {
             let (s, c) = self.trig.sin_cos(gi * xe);
             se[i] = s;
             ce[i] = c;
-            phi_int[i] = (c - self.cos1a[i]) / gi;
-            s_int[i] = -l * self.cos1a[i] / gi + (self.sin1a[i] - s) / (gi * gi);
+            let inv_g = self.inv_ga[i];
+            phi_int[i] = (c - self.cos1a[i]) * inv_g;
+            s_int[i] = -l * self.cos1a[i] * inv_g + (self.sin1a[i] - s) * (inv_g * inv_g);
         }
         // P_ij = ∫ φ_i φ_j dx over the deployed part.
         let mut pij = [[0.0; N]; N];
@@ -871,6 +895,7 @@ impl Model {
                 let v = sin_sin_partial(
                     self.ga[i],
                     self.ga[j],
+                    self.pair_inv[i][j],
                     l,
                     self.sin1a[i],
                     self.cos1a[i],
@@ -915,6 +940,7 @@ impl Model {
         }
         MassIntegrals {
             xe,
+            se,
             ce,
             phi_int,
             y_l,
@@ -1043,24 +1069,38 @@ impl Model {
             let f = p.tether.diameter_m * vperp2.max(0.0).sqrt();
             let h_exit = p.orbit.altitude_m;
             let kappa = cc * y_l / l;
-            let mut modes = [(0.0, 0.0); N];
-            for (mode, &gi) in modes.iter_mut().zip(&self.ga) {
-                *mode = (gi, gi * xe);
-            }
-            let mut ints = [0.0; MAXN + 1];
-            self.atm
-                .tether_integrals(h_exit, kappa, l, &modes[..nu], &mut ints[..nu + 2]);
-            let rho_s = self.atm.density(h_exit - cc * y_l);
+            // The mode shapes sin(g_i (x_e + s)) along the deployed tether: at its exit
+            // (s = 0) and at the satellite (s = ℓ, where g_i L = γ_i) they are known already.
+            let modes: [SineWeight; N] = std::array::from_fn(|i| SineWeight {
+                wavenumber_per_m: self.ga[i],
+                phase_rad: self.ga[i] * xe,
+                start: (ints.se[i], ints.ce[i]),
+                end: (self.sin1a[i], self.cos1a[i]),
+            });
+            let mut along = [0.0; MAXN + 1];
+            let rho_far = self.atm.tether_integrals_with_phases(
+                &self.exit,
+                kappa,
+                l,
+                &modes,
+                &mut along[..nu + 2],
+            );
+            // The satellite is at the tether's far end, h_exit − κℓ = h_exit − cos α cos β y(L).
+            let rho_s = if l > 0.0 {
+                rho_far
+            } else {
+                self.atm.density(h_exit - cc * y_l)
+            };
             let vw = ((om * r).powi(2) + (big_om * r * swt).powi(2)).sqrt();
             let hh = p.satellite.drag_coefficient * rho_s * p.satellite.drag_area_m2 * vw;
             let cdf = p.tether.drag_coefficient * f;
-            q1a = -0.5 * w3 * (cdf * ints[0] + hh);
+            q1a = -0.5 * w3 * (cdf * along[0] + hh);
             for i in 0..nu {
-                qqa[i] = -0.5 * w3 * (cdf * ints[2 + i] + hh * self.sin1a[i]);
+                qqa[i] = -0.5 * w3 * (cdf * along[2 + i] + hh * self.sin1a[i]);
             }
-            let mut yint = ints[1];
+            let mut yint = along[1];
             for i in 0..nu {
-                yint += q[i] * ints[2 + i];
+                yint += q[i] * along[2 + i];
             }
             let lever = cdf * yint + hh * y_l;
             qaa = -0.5 * om * r * ca * cb * lever;
@@ -1104,13 +1144,14 @@ impl Model {
             0.0
         };
         let mut demand = [0.0; 2];
+        let i2_y = i2 / y_l;
         if latches.inplane {
             let fa = 2.0 * (delta - th.zeta * om * 3f64.sqrt()) * ad;
-            demand[0] = fa * i2 * cb / y_l;
+            demand[0] = fa * i2_y * cb;
         }
         if latches.outofplane {
             let fb = 2.0 * (delta - 2.0 * th.zeta * om) * bd;
-            demand[1] = -fb * i2 / y_l;
+            demand[1] = -fb * i2_y;
         }
         let tau = if latches.axial.is_some() {
             th.axial_thrust_n
@@ -1298,6 +1339,7 @@ impl Model {
                     - sin_sin_partial(
                         self.g[i],
                         self.g[j],
+                        PairInv::new(self.g[i], self.g[j]),
                         l,
                         self.sin1[i],
                         self.cos1[i],
@@ -1328,9 +1370,11 @@ fn attitude_accels<const N: usize>(
     q_beta: f64,
 ) -> (f64, f64) {
     let (sb, cb, i2, i3) = (att.sb, att.cb, ints.i2, ints.i3);
-    let tb = sb / cb;
-    let add = 2.0 * w * bd * tb - 2.0 * (i3 / i2) * w + q_alpha / (i2 * cb * cb);
-    let bdd = -w * w * sb * cb - 2.0 * (i3 / i2) * bd + q_beta / i2;
+    let (inv_i2, inv_cb) = (1.0 / i2, 1.0 / cb);
+    let tb = sb * inv_cb;
+    let i3_i2 = i3 * inv_i2;
+    let add = 2.0 * w * bd * tb - 2.0 * i3_i2 * w + q_alpha * inv_i2 * (inv_cb * inv_cb);
+    let bdd = -w * w * sb * cb - 2.0 * i3_i2 * bd + q_beta * inv_i2;
     (add, bdd)
 }
 
@@ -1379,11 +1423,32 @@ fn cos_cos(gi: f64, gj: f64, len: f64) -> f64 {
     }
 }
 
-/// ∫_{x_e}^{L} sin(g_i x) sin(g_j x) dx from the sines and cosines at L and x_e.
+/// Reciprocals 1/(g_i − g_j) and 1/(g_i + g_j) [m] of a pair of wavenumbers, computed once per
+/// model so that [`sin_sin_partial`] multiplies instead of dividing (`diff` is 0 for g_i = g_j,
+/// where it is not used).
+#[derive(Debug, Clone, Copy, Default)]
+struct PairInv {
+    diff: f64,
+    sum: f64,
+}
+
+impl PairInv {
+    fn new(gi: f64, gj: f64) -> Self {
+        Self {
+            diff: if gi == gj { 0.0 } else { 1.0 / (gi - gj) },
+            sum: 1.0 / (gi + gj),
+        }
+    }
+}
+
+/// ∫_{x_e}^{L} sin(g_i x) sin(g_j x) dx from the sines and cosines at L and x_e; `inv` is
+/// [`PairInv::new`]`(gi, gj)`.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn sin_sin_partial(
     gi: f64,
     gj: f64,
+    inv: PairInv,
     l: f64,
     si1: f64,
     ci1: f64,
@@ -1398,15 +1463,13 @@ fn sin_sin_partial(
         // ½[l − (sin 2gL − sin 2g x_e)/(2g)]
         let s2l = 2.0 * si1 * ci1;
         let s2e = 2.0 * sie * cie;
-        0.5 * (l - (s2l - s2e) / (2.0 * gi))
+        0.5 * (l - (s2l - s2e) * inv.sum)
     } else {
-        let d = gi - gj;
-        let s = gi + gj;
         let sin_d_l = si1 * cj1 - ci1 * sj1;
         let sin_d_e = sie * cje - cie * sje;
         let sin_s_l = si1 * cj1 + ci1 * sj1;
         let sin_s_e = sie * cje + cie * sje;
-        0.5 * ((sin_d_l - sin_d_e) / d - (sin_s_l - sin_s_e) / s)
+        0.5 * ((sin_d_l - sin_d_e) * inv.diff - (sin_s_l - sin_s_e) * inv.sum)
     }
 }
 
@@ -1642,6 +1705,7 @@ mod tests {
                     let v = sin_sin_partial(
                         gi,
                         gj,
+                        PairInv::new(gi, gj),
                         l,
                         g[i].sin(),
                         g[i].cos(),
