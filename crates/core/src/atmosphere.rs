@@ -363,19 +363,23 @@ impl Atmosphere {
         let mut s_a = 0.0;
         let mut rho_a = 0.0;
         let mut first = true;
+        // s where h(s) reaches an edge `drop` (m) below the exit. A start
+        // exactly on the edge is s = 0 even when 1/kappa overflows (|kappa| <
+        // 5.6e-309), so `crossing` is never NaN (finite `drop`, kappa != 0).
+        let inv_kappa = 1.0 / kappa;
+        let crossing = |drop: f64| if drop == 0.0 { 0.0 } else { drop * inv_kappa };
         loop {
             // Where h(s) leaves band k (downwards through its base, upwards
             // through its top), computed from h_exit so that errors do not
             // accumulate; the crossings are monotone in the band edge, so the
             // pieces have non-negative width.
             let exit = if kappa > 0.0 && k > 0 {
-                (h_exit - self.base[k]) / kappa
+                crossing(h_exit - self.base[k])
             } else if kappa < 0.0 && k + 1 < N_BANDS {
-                (h_exit - self.base[k + 1]) / kappa
+                crossing(h_exit - self.base[k + 1])
             } else {
                 f64::INFINITY
             };
-            // `exit` is never NaN here (finite numerator, kappa != 0).
             let last = exit >= l;
             let s_b = if last { l } else { exit };
             let w = s_b - s_a;
@@ -489,7 +493,7 @@ impl Atmosphere {
             *w = weight(m);
         }
         let exit = self.exit_point(h_exit);
-        self.tether_integrals_with_phases(&exit, kappa, l, &weights[..first.len()], out);
+        self.integrals_of_slice(&exit, kappa, l, &weights[..first.len()], out);
         // More than MODE_CHUNK modes: one more walk per chunk, its plain and
         // first-moment integrals (the same again) discarded.
         let mut done = 2 + first.len();
@@ -499,46 +503,77 @@ impl Atmosphere {
                 *w = weight(m);
             }
             let n = chunk.len();
-            self.tether_integrals_with_phases(&exit, kappa, l, &weights[..n], &mut scratch);
+            self.integrals_of_slice(&exit, kappa, l, &weights[..n], &mut scratch);
             out[done..done + n].copy_from_slice(&scratch[2..2 + n]);
             done += n;
         }
     }
 
-    /// [`Atmosphere::tether_integrals`] with each sine weight given as a
-    /// [`SineWeight`] (its phases at both ends already evaluated; at most 8
-    /// of them), returning the density (kg/m^3, including
-    /// the scale factor) at the far end `s = l`, `h(l) = h_exit - kappa l`:
-    /// the last piece's own density law there, so the caller needs no
-    /// separate [`Atmosphere::density`] (they agree except exactly on an
-    /// edge crossed upwards, where this is the top of the lower band). `l == 0`
-    /// returns [`Atmosphere::density`] at `h_exit`, scale 0 returns 0, invalid
-    /// input NaN.
-    ///
-    /// Cost: one `expm1` per end piece (one in all for a tether inside a single
-    /// band) and, per mode pair, one table-driven `sin_cos` per band edge
-    /// crossed (none inside a single band). Modes go two at a time
-    /// (SIMD-friendly). No allocation.
-    ///
-    /// # Panics
-    ///
-    /// If `out.len() < 2 + weights.len()` or `weights.len() > 8`.
-    pub fn tether_integrals_with_phases(
+    /// [`Atmosphere::tether_integrals_with_phases`] for a slice of up to
+    /// [`MODE_CHUNK`] weights.
+    fn integrals_of_slice(
         &self,
         exit: &ExitPoint,
         kappa: f64,
         l: f64,
-        weights: &[SineWeight],
+        w: &[SineWeight],
         out: &mut [f64],
     ) -> f64 {
-        let n_out = 2 + weights.len();
+        let (e, k) = (exit, kappa);
+        match w.len() {
+            0 => self.tether_integrals_with_phases::<0>(e, k, l, &[], out),
+            1 => self.tether_integrals_with_phases::<1>(e, k, l, &[w[0]], out),
+            2 => self.tether_integrals_with_phases::<2>(e, k, l, &[w[0], w[1]], out),
+            3 => self.tether_integrals_with_phases::<3>(e, k, l, &[w[0], w[1], w[2]], out),
+            4 => self.tether_integrals_with_phases::<4>(e, k, l, &[w[0], w[1], w[2], w[3]], out),
+            5 => {
+                self.tether_integrals_with_phases::<5>(e, k, l, &std::array::from_fn(|i| w[i]), out)
+            }
+            6 => {
+                self.tether_integrals_with_phases::<6>(e, k, l, &std::array::from_fn(|i| w[i]), out)
+            }
+            7 => {
+                self.tether_integrals_with_phases::<7>(e, k, l, &std::array::from_fn(|i| w[i]), out)
+            }
+            8 => {
+                self.tether_integrals_with_phases::<8>(e, k, l, &std::array::from_fn(|i| w[i]), out)
+            }
+            n => unreachable!("{n} weights in a chunk of {MODE_CHUNK}"),
+        }
+    }
+
+    /// [`Atmosphere::tether_integrals`] with each of the `M` sine weights given
+    /// as a [`SineWeight`] (its phases at both ends already evaluated),
+    /// returning the density (kg/m^3, including the scale factor) at the far
+    /// end `s = l`, `h(l) = h_exit - kappa l`: the last piece's own density law
+    /// there, so the caller needs no separate [`Atmosphere::density`] (they
+    /// agree except exactly on an edge crossed upwards, where this is the top
+    /// of the lower band). `l == 0` returns [`Atmosphere::density`] at
+    /// `h_exit`, scale 0 returns 0, invalid input NaN.
+    ///
+    /// Cost: one `expm1` per end piece (one in all for a tether inside a single
+    /// band) and, per mode, one table-driven `sin_cos` per band edge crossed
+    /// (none inside a single band). Modes go two at a time (SIMD-friendly), an
+    /// odd last one alone. No allocation.
+    ///
+    /// # Panics
+    ///
+    /// If `out.len() < 2 + M`.
+    #[inline(always)]
+    pub fn tether_integrals_with_phases<const M: usize>(
+        &self,
+        exit: &ExitPoint,
+        kappa: f64,
+        l: f64,
+        weights: &[SineWeight; M],
+        out: &mut [f64],
+    ) -> f64 {
         assert!(
-            out.len() >= n_out && weights.len() <= MODE_CHUNK,
-            "tether_integrals: out has {} entries, needs 2 + {} modes (at most {MODE_CHUNK})",
+            out.len() >= 2 + M,
+            "tether_integrals: out has {} entries, needs 2 + {M} modes",
             out.len(),
-            weights.len()
         );
-        let out = &mut out[..n_out];
+        let out = &mut out[..2 + M];
         let h_exit = exit.altitude_m;
         if self.scale == 0.0 {
             out.fill(0.0);
@@ -569,7 +604,9 @@ impl Atmosphere {
         });
         out01[0] = scale * i0;
         out01[1] = scale * i1;
-        state.write(scale, out_modes);
+        for (o, a) in out_modes.iter_mut().zip(&state.acc) {
+            *o = scale * a;
+        }
         scale * rho_far
     }
 }
@@ -580,64 +617,71 @@ fn horner(coef: &[f64], x: f64) -> f64 {
     coef.iter().rev().fold(0.0, |acc, &c| acc * x + c)
 }
 
-/// `Im[P E1(z)]` for `z = x + i y`, `|z| < 1/4`, `P = cp + i sp`:
+/// `Im[P E1(z)]` for `z = x + i y_k`, `|z| < 1/4`, `P = cp_k + i sp_k`, for
+/// each of `K` lanes at once (lane-wise, so the compiler can pack them):
 /// `E1 = 1 + z G(z)` with `G(z) = Σ z^n / (n+2)!` by complex Horner.
 #[inline(always)]
-fn e1_series_im(x: f64, y: f64, sp: f64, cp: f64) -> f64 {
-    let (mut gr, mut gi) = (0.0, 0.0);
+fn e1_series_im<const K: usize>(x: f64, y: [f64; K], sp: [f64; K], cp: [f64; K]) -> [f64; K] {
+    let (mut gr, mut gi) = ([0.0; K], [0.0; K]);
     for &c in G_COEF.iter().rev() {
-        let t = gr * x - gi * y + c;
-        gi = gr * y + gi * x;
-        gr = t;
-    }
-    let (er, ei) = (1.0 + (x * gr - y * gi), x * gi + y * gr);
-    sp * er + cp * ei
-}
-
-/// Running state of up to [`MODE_CHUNK`] sine integrals while walking the
-/// bands: wavenumber and phase at `s = 0`, `sin`/`cos` of the phase at the
-/// current piece start and at the far end, and the accumulated integral.
-struct ModeChunk {
-    n: usize,
-    g: [f64; MODE_CHUNK],
-    c: [f64; MODE_CHUNK],
-    sin_p: [f64; MODE_CHUNK],
-    cos_p: [f64; MODE_CHUNK],
-    sin_end: [f64; MODE_CHUNK],
-    cos_end: [f64; MODE_CHUNK],
-    acc: [f64; MODE_CHUNK],
-}
-
-impl ModeChunk {
-    /// State at `s = 0` for `weights.len() <= MODE_CHUNK` modes; an odd count
-    /// is padded with a copy of the last mode (never written out).
-    #[inline(always)]
-    fn new(weights: &[SineWeight]) -> Self {
-        let mut st = Self {
-            n: weights.len(),
-            g: [0.0; MODE_CHUNK],
-            c: [0.0; MODE_CHUNK],
-            sin_p: [0.0; MODE_CHUNK],
-            cos_p: [0.0; MODE_CHUNK],
-            sin_end: [0.0; MODE_CHUNK],
-            cos_end: [0.0; MODE_CHUNK],
-            acc: [0.0; MODE_CHUNK],
-        };
-        let padded = weights.len() + weights.len() % 2;
-        for j in 0..padded {
-            let w = &weights[j.min(weights.len() - 1)];
-            st.g[j] = w.wavenumber_per_m;
-            st.c[j] = w.phase_rad;
-            (st.sin_p[j], st.cos_p[j]) = w.start;
-            (st.sin_end[j], st.cos_end[j]) = w.end;
+        for k in 0..K {
+            let t = gr[k] * x - gi[k] * y[k] + c;
+            gi[k] = gr[k] * y[k] + gi[k] * x;
+            gr[k] = t;
         }
-        st
+    }
+    std::array::from_fn(|k| {
+        let (er, ei) = (1.0 + (x * gr[k] - y[k] * gi[k]), x * gi[k] + y[k] * gr[k]);
+        sp[k] * er + cp[k] * ei
+    })
+}
+
+/// Running state of `M` sine integrals while walking the bands: wavenumber
+/// and phase at `s = 0`, `sin`/`cos` of the phase at the current piece start
+/// and at the far end, and the accumulated integral.
+struct ModeChunk<const M: usize> {
+    g: [f64; M],
+    c: [f64; M],
+    sin_p: [f64; M],
+    cos_p: [f64; M],
+    sin_end: [f64; M],
+    cos_end: [f64; M],
+    acc: [f64; M],
+}
+
+impl<const M: usize> ModeChunk<M> {
+    /// State at `s = 0`.
+    #[inline(always)]
+    fn new(weights: &[SineWeight; M]) -> Self {
+        Self {
+            g: weights.map(|w| w.wavenumber_per_m),
+            c: weights.map(|w| w.phase_rad),
+            sin_p: weights.map(|w| w.start.0),
+            cos_p: weights.map(|w| w.start.1),
+            sin_end: weights.map(|w| w.end.0),
+            cos_end: weights.map(|w| w.end.1),
+            acc: [0.0; M],
+        }
     }
 
     /// Adds `rho_a ∫_0^w e^{x t / w} sin(phi + g t) dt` for every mode, then
     /// moves the phases to the piece's end: the far end's given phase for the
     /// last piece, else `g s_b + c` by the table. Modes go two at a time
-    /// through lane-wise code that the compiler packs into SIMD registers.
+    /// through lane-wise code that the compiler packs into SIMD registers, an
+    /// odd last one alone through the same code.
+    #[inline(always)]
+    fn add_piece(&mut self, p: &Piece, trig: &TrigTable) {
+        let mut j = 0;
+        while j + 1 < M {
+            self.add_lanes::<2>(j, p, trig);
+            j += 2;
+        }
+        if M % 2 == 1 {
+            self.add_lanes::<1>(M - 1, p, trig);
+        }
+    }
+
+    /// [`ModeChunk::add_piece`] for the `K` modes from `j` on.
     ///
     /// With `z = x + i y`, `y = g w`, `P = e^{i phi}`, `P' = e^{i (phi + y)}`
     /// the integral is `rho_a w Im[P E1(z)] = rho_a w Im[(e^x P' - P) / z]`.
@@ -647,66 +691,46 @@ impl ModeChunk {
     /// Taylor series keeps full relative precision (e.g. `Im E1 ≈ y/2`) and
     /// needs `P` alone.
     #[inline(always)]
-    fn add_piece(&mut self, p: &Piece, trig: &TrigTable) {
+    fn add_lanes<const K: usize>(&mut self, j: usize, p: &Piece, trig: &TrigTable) {
         let (w, x) = (p.w, p.e.x);
         let ex = 1.0 + p.e.em;
         let rw = p.rho_a * w;
         let x2 = x * x;
-        // Lanes in pairs; an odd count is padded with a copy of the last mode
-        // (see `new`), whose result is discarded.
-        let mut j = 0;
-        while j < self.n {
-            let g = [self.g[j], self.g[j + 1]];
-            let y = [g[0] * w, g[1] * w];
-            let (sp1, cp1) = if p.last {
-                (
-                    [self.sin_end[j], self.sin_end[j + 1]],
-                    [self.cos_end[j], self.cos_end[j + 1]],
-                )
-            } else {
-                trig.sin_cos2([g[0] * p.s_b + self.c[j], g[1] * p.s_b + self.c[j + 1]])
-            };
-            let sp = [self.sin_p[j], self.sin_p[j + 1]];
-            let cp = [self.cos_p[j], self.cos_p[j + 1]];
-            let r2 = [x2 + y[0] * y[0], x2 + y[1] * y[1]];
-            if r2[0] >= G_SERIES_MAX2 && r2[1] >= G_SERIES_MAX2 {
-                // Im[(e^x P' - P) (x - i y)] / |z|^2.
-                let dr = [ex * cp1[0] - cp[0], ex * cp1[1] - cp[1]];
-                let di = [ex * sp1[0] - sp[0], ex * sp1[1] - sp[1]];
-                let inv = [rw / r2[0], rw / r2[1]];
-                let num = [di[0] * x - dr[0] * y[0], di[1] * x - dr[1] * y[1]];
-                let acc = [
-                    self.acc[j] + num[0] * inv[0],
-                    self.acc[j + 1] + num[1] * inv[1],
-                ];
-                self.acc[j] = acc[0];
-                self.acc[j + 1] = acc[1];
-            } else {
-                for i in 0..2 {
-                    self.acc[j + i] += rw
-                        * if r2[i] < G_SERIES_MAX2 {
-                            e1_series_im(x, y[i], sp[i], cp[i])
-                        } else {
-                            let dr = ex * cp1[i] - cp[i];
-                            let di = ex * sp1[i] - sp[i];
-                            (di * x - dr * y[i]) / r2[i]
-                        };
+        let lane = |a: &[f64; M]| -> [f64; K] { std::array::from_fn(|i| a[j + i]) };
+        let g = lane(&self.g);
+        let y: [f64; K] = std::array::from_fn(|i| g[i] * w);
+        let (sp1, cp1) = if p.last {
+            (lane(&self.sin_end), lane(&self.cos_end))
+        } else {
+            let c = lane(&self.c);
+            trig.sin_cos_n::<K>(std::array::from_fn(|i| g[i] * p.s_b + c[i]))
+        };
+        let (sp, cp) = (lane(&self.sin_p), lane(&self.cos_p));
+        let r2: [f64; K] = std::array::from_fn(|i| x2 + y[i] * y[i]);
+        // Im[(e^x P' - P) (x - i y)] / |z|^2.
+        let direct = |i: usize| {
+            let dr = ex * cp1[i] - cp[i];
+            let di = ex * sp1[i] - sp[i];
+            (di * x - dr * y[i]) * (rw / r2[i])
+        };
+        let add: [f64; K] = if r2.iter().all(|&r| r >= G_SERIES_MAX2) {
+            std::array::from_fn(direct)
+        } else if r2.iter().all(|&r| r < G_SERIES_MAX2) {
+            e1_series_im(x, y, sp, cp).map(|v| rw * v)
+        } else {
+            std::array::from_fn(|i| {
+                if r2[i] < G_SERIES_MAX2 {
+                    rw * e1_series_im(x, [y[i]], [sp[i]], [cp[i]])[0]
+                } else {
+                    direct(i)
                 }
-            }
-            self.sin_p[j] = sp1[0];
-            self.sin_p[j + 1] = sp1[1];
-            self.cos_p[j] = cp1[0];
-            self.cos_p[j + 1] = cp1[1];
-            j += 2;
+            })
+        };
+        for (acc, a) in self.acc[j..j + K].iter_mut().zip(add) {
+            *acc += a;
         }
-    }
-
-    /// Writes the scaled integrals to `out[..n]`.
-    #[inline(always)]
-    fn write(&self, scale: f64, out: &mut [f64]) {
-        for (o, a) in out.iter_mut().zip(&self.acc[..self.n]) {
-            *o = scale * a;
-        }
+        self.sin_p[j..j + K].copy_from_slice(&sp1);
+        self.cos_p[j..j + K].copy_from_slice(&cp1);
     }
 }
 
@@ -1073,7 +1097,7 @@ mod tests {
         // `tether_integrals_with_phases` with end phases from libm equals the
         // (g, c) form (which evaluates them with the table), and returns the
         // density at h(l) = h_exit - kappa l: the model's satellite density.
-        let mut uniform = crate::trig::test_uniform(0x5EED_0F_FA4E);
+        let mut uniform = crate::trig::test_uniform(0x005E_ED0F_FA4E);
         let atm = Atmosphere::vallado().with_scale(1.7);
         for i in 0..2000 {
             let h = -10e3 + 1.21e6 * uniform();
@@ -1093,8 +1117,7 @@ mod tests {
             let mut a = vec![0.0; 2 + modes.len()];
             let mut b = a.clone();
             atm.tether_integrals(h, kappa, l, &modes, &mut a);
-            let far =
-                atm.tether_integrals_with_phases(&atm.exit_point(h), kappa, l, &weights, &mut b);
+            let far = atm.integrals_of_slice(&atm.exit_point(h), kappa, l, &weights, &mut b);
             let (_, l1) = reference(&atm, h, kappa, l, &modes);
             for k in 0..a.len() {
                 assert!(

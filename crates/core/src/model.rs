@@ -340,9 +340,9 @@ pub struct Model {
     inv_ga: [f64; MAXM],
     /// [`PairInv`] of each pair of wavenumbers.
     pair_inv: [[PairInv; MAXM]; MAXM],
-    /// F/E, the time constant of the tether's strain damping [s].
-    strain_damping_time_s: f64,
     ka: [[f64; MAXM]; MAXM],
+    /// Damping C_ij = (F/E) K_ij [N·s/m].
+    ca: [[f64; MAXM]; MAXM],
     minv_a: [[f64; MAXN]; MAXN],
     minv_locked_a: [[f64; MAXM]; MAXM],
 }
@@ -388,7 +388,10 @@ impl Model {
         Model {
             inv_ga: padded(&inv_g),
             pair_inv,
-            strain_damping_time_s: fa / ea,
+            ca: padded_square(
+                &stiffness.iter().map(|k| k * (fa / ea)).collect::<Vec<_>>(),
+                nu,
+            ),
             ga: padded(&g),
             sin1a: padded(&sin1),
             cos1a: padded(&cos1),
@@ -762,8 +765,7 @@ impl Model {
     /// Sines and cosines of the attitude angles (α, β) from the model's trigonometric table.
     #[inline(always)]
     fn attitude(&self, alpha: f64, beta: f64) -> Attitude {
-        let (sa, ca) = self.trig.sin_cos(alpha);
-        let (sb, cb) = self.trig.sin_cos(beta);
+        let ([sa, sb], [ca, cb]) = self.trig.sin_cos2([alpha, beta]);
         Attitude {
             sa,
             ca,
@@ -783,8 +785,7 @@ impl Model {
         for i in 0..N {
             let mut el = 0.0;
             for j in 0..N {
-                let k = self.ka[i][j];
-                el += k * c.q[j] + k * self.strain_damping_time_s * c.uq[j];
+                el += self.ka[i][j] * c.q[j] + self.ca[i][j] * c.uq[j];
             }
             rhs[i + 1] =
                 f.kin * ints.i3i[i] + f.grav.modal[i] + f.aero.modal[i] + f.tau * self.sin1a[i]
@@ -875,15 +876,13 @@ impl Model {
         let nu = N;
         let m = self.params.satellite.mass_kg;
         let rho = self.params.tether.linear_density_kg_per_m;
-        let mut se = [0.0; N];
-        let mut ce = [0.0; N];
+        let (se, ce) = self
+            .trig
+            .sin_cos_n::<N>(std::array::from_fn(|i| self.ga[i] * xe));
         let mut phi_int = [0.0; N]; // Φ_i = ∫ φ_i dx
         let mut s_int = [0.0; N]; // S_i = ∫ s φ_i dx
         for i in 0..nu {
-            let gi = self.ga[i];
-            let (s, c) = self.trig.sin_cos(gi * xe);
-            se[i] = s;
-            ce[i] = c;
+            let (s, c) = (se[i], ce[i]);
             let inv_g = self.inv_ga[i];
             phi_int[i] = (c - self.cos1a[i]) * inv_g;
             s_int[i] = -l * self.cos1a[i] * inv_g + (self.sin1a[i] - s) * (inv_g * inv_g);
@@ -893,8 +892,7 @@ impl Model {
         for i in 0..nu {
             for j in i..nu {
                 let v = sin_sin_partial(
-                    self.ga[i],
-                    self.ga[j],
+                    i == j,
                     self.pair_inv[i][j],
                     l,
                     self.sin1a[i],
@@ -1337,8 +1335,7 @@ impl Model {
             for j in 0..nu {
                 let wound = sin_sin(self.gamma[i], self.gamma[j], len)
                     - sin_sin_partial(
-                        self.g[i],
-                        self.g[j],
+                        i == j,
                         PairInv::new(self.g[i], self.g[j]),
                         l,
                         self.sin1[i],
@@ -1441,13 +1438,12 @@ impl PairInv {
     }
 }
 
-/// ∫_{x_e}^{L} sin(g_i x) sin(g_j x) dx from the sines and cosines at L and x_e; `inv` is
-/// [`PairInv::new`]`(gi, gj)`.
+/// ∫_{x_e}^{L} sin(g_i x) sin(g_j x) dx from the sines and cosines at L and x_e; `same` says
+/// whether i = j (the wavenumbers are distinct), `inv` is [`PairInv::new`]`(g_i, g_j)`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn sin_sin_partial(
-    gi: f64,
-    gj: f64,
+    same: bool,
     inv: PairInv,
     l: f64,
     si1: f64,
@@ -1459,7 +1455,7 @@ fn sin_sin_partial(
     sje: f64,
     cje: f64,
 ) -> f64 {
-    if gi == gj {
+    if same {
         // ½[l − (sin 2gL − sin 2g x_e)/(2g)]
         let s2l = 2.0 * si1 * ci1;
         let s2e = 2.0 * sie * cie;
@@ -1703,8 +1699,7 @@ mod tests {
                 for j in 0..3 {
                     let (gi, gj) = (g[i] / len, g[j] / len);
                     let v = sin_sin_partial(
-                        gi,
-                        gj,
+                        i == j,
                         PairInv::new(gi, gj),
                         l,
                         g[i].sin(),

@@ -24,6 +24,15 @@ fn in_fast_range(x: f64) -> bool {
     x.abs() <= SIN_COS_FAST_MAX
 }
 
+/// `f64::sin_cos`, the fallback outside the fast range. Out of line and cold on
+/// purpose: LLVM treats `sin`/`cos` as speculatable, and inlined in a branch it
+/// may turn the branch into a select that calls libm on every evaluation.
+#[cold]
+#[inline(never)]
+fn libm_sin_cos(x: f64) -> (f64, f64) {
+    x.sin_cos()
+}
+
 /// `sin` and `cos` of the multiples `k pi/64`, `k = 0..128`, for a fast,
 /// accurate `sin_cos` (the per-band phase updates are the hot spot of
 /// [`crate::atmosphere::Atmosphere::tether_integrals`]).
@@ -74,6 +83,25 @@ impl TrigTable {
         )
     }
 
+    /// [`TrigTable::sin_cos`] of each of `x`, two at a time through
+    /// [`TrigTable::sin_cos2`] (an odd last one alone): the same bits, in about
+    /// half the instructions.
+    #[inline(always)]
+    pub(crate) fn sin_cos_n<const N: usize>(&self, x: [f64; N]) -> ([f64; N], [f64; N]) {
+        let (mut s, mut c) = ([0.0; N], [0.0; N]);
+        let mut i = 0;
+        while i + 1 < N {
+            let (si, ci) = self.sin_cos2([x[i], x[i + 1]]);
+            [s[i], s[i + 1]] = si;
+            [c[i], c[i + 1]] = ci;
+            i += 2;
+        }
+        if N % 2 == 1 {
+            (s[N - 1], c[N - 1]) = self.sin_cos(x[N - 1]);
+        }
+        (s, c)
+    }
+
     /// Builds the table from `f64::sin_cos` of `m pi/64`, `m <= 16`, and exact
     /// symmetries, so that multiples of pi/2 are exactly 0 and ±1.
     pub(crate) fn new() -> Self {
@@ -108,7 +136,7 @@ impl TrigTable {
     #[inline(always)]
     pub(crate) fn sin_cos(&self, x: f64) -> (f64, f64) {
         if !in_fast_range(x) {
-            return x.sin_cos();
+            return libm_sin_cos(x);
         }
         let k_magic = x * (64.0 / std::f64::consts::PI) + ROUND_MAGIC;
         let k = k_magic - ROUND_MAGIC;
@@ -165,6 +193,21 @@ mod tests {
             }
         }
         eprintln!("table sin_cos: worst abs error vs libm {worst:e}");
+        // The paired and N-wide forms give the scalar form's bits, in and out
+        // of the fast range.
+        let xs = [0.3, -1.7e4, 2.5e4, f64::NAN, 1e-300, -0.0, 7.25];
+        let (s7, c7) = trig.sin_cos_n(xs);
+        let (s2, c2) = trig.sin_cos2([xs[0], xs[2]]);
+        for (i, &x) in xs.iter().enumerate() {
+            let (s, c) = trig.sin_cos(x);
+            assert_eq!(
+                (s7[i].to_bits(), c7[i].to_bits()),
+                (s.to_bits(), c.to_bits()),
+                "x = {x}"
+            );
+        }
+        assert_eq!((s2[1], c2[1]), trig.sin_cos(xs[2]));
+        assert_eq!((s2[0], c2[0]), trig.sin_cos(xs[0]));
         // Multiples of pi/2 (exact table entries), beyond the fast range, NaN.
         for k in -8..=8 {
             let x = k as f64 * std::f64::consts::FRAC_PI_2;
