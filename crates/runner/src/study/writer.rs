@@ -126,10 +126,21 @@ impl<'a> Writer<'a> {
     }
 
     /// Runs until every sender is gone, or `stop` is set (then journals and releases).
+    ///
+    /// On an error it sets `stop` itself, and in both cases it goes on receiving until the
+    /// workers are gone, giving up every part they still claim: a claim made after this writer
+    /// had stopped would otherwise keep a live lease the run never releases (the manifest would
+    /// call the study running, and the next worker would wait for the lease to go stale).
     pub fn run(&mut self, rx: mpsc::Receiver<Msg>, stop: &AtomicBool) -> Result<()> {
         let res = self.serve(&rx, stop);
         if res.is_err() || stop.load(Ordering::SeqCst) {
+            stop.store(true, Ordering::SeqCst);
             self.abandon();
+            for msg in rx.iter() {
+                if let Msg::Claimed(c) = msg {
+                    lease::release(self.layout, c.part);
+                }
+            }
         }
         res
     }
@@ -351,6 +362,41 @@ impl<'a> Writer<'a> {
 mod tests {
     use super::*;
     use crate::study::exec::run_case;
+    use crate::study::journal::Recovered;
+
+    /// A part claimed after the writer has stopped (the window between a writer's error and
+    /// the workers seeing `stop`) has its lease released before the writer returns.
+    #[test]
+    fn a_claim_that_arrives_after_a_stop_is_given_up() {
+        let spec = "[study]\nname = \"late\"\nseed = 1\ncases = 8\ncases_per_part = 4\n\
+                    [sample]\n\"initial.alpha_rad\" = { dist = \"uniform\", lo = -0.2, hi = 0.0 }\n";
+        let study = Study::from_text(spec, "test", None, "late").unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let layout = Layout::new(dir.path());
+        layout.create_subdirs().unwrap();
+        let progress = Mutex::new(Progress::new("late", 8, 0, 0, 0, true));
+        let last_part = AtomicU64::new(super::super::claim::NOT_STOPPED);
+        let stop = AtomicBool::new(true);
+        assert!(lease::claim(&layout, 1).unwrap());
+        let (tx, rx) = mpsc::sync_channel::<Msg>(4);
+        let late = std::thread::spawn(move || {
+            // Later than the writer's first tick, at which it sees `stop` and returns.
+            std::thread::sleep(TICK + Duration::from_millis(150));
+            let recovered = Recovered {
+                rows: Vec::new(),
+                trajs: Vec::new(),
+                dropped_bytes: 0,
+            };
+            let _ = tx.send(Msg::Claimed(Claimed { part: 1, recovered }));
+        });
+        let mut w = Writer::new(&layout, &study, &progress, None, &last_part);
+        w.run(rx, &stop).unwrap();
+        late.join().unwrap();
+        assert!(
+            matches!(lease::state(&layout, 1), lease::State::Free),
+            "the late claim's lease is still held"
+        );
+    }
 
     /// A part assembled from one-row batches is byte for byte the part built from all its rows
     /// at once (how parts were written before rows were kept as batches).
