@@ -1,6 +1,6 @@
 //! The output-directory policy of `tether study run`.
 //!
-//! - A new directory is built whole in a temporary sibling (`.NAME.tether-init.<host>.<pid>.<nonce>`:
+//! - A new directory is built whole in a temporary sibling (`.NAME.tether-init.<host>.<pid>.<nonce>.<call>`:
 //!   `study.toml` first, then the subfolders) and renamed into place — also over an existing
 //!   empty directory — so no process ever sees a half-made one. A process that loses the race
 //!   finds the winner's `study.toml`, checks that its spec hash is its own, and joins.
@@ -44,10 +44,16 @@ pub fn prepare(study: &Study, out: &Path, force: bool, resume: bool) -> Result<(
         }
     }
     for _ in 0..3 {
+        // Look at the contents before looking for study.toml: another process's directory
+        // appears whole (renamed into place, study.toml inside), so one that is occupied at
+        // the first look has its study.toml at the second, and only a directory that was
+        // occupied without one is refused. (The other order refused a directory renamed
+        // into place between the two looks.)
+        let occupied = out.is_dir() && !is_empty(out);
         if out.join("study.toml").exists() {
             return join(study, out, resume).map(|l| (l, Joined::Existing));
         }
-        if out.is_dir() && !is_empty(out) {
+        if occupied {
             return Err(InputError(format!(
                 "--out {shown}: exists, is not empty and holds no study.toml: use another --out, or --force to write into it (files it did not write are kept)"
             ))
@@ -87,7 +93,10 @@ fn init_by_rename(study: &Study, out: &Path) -> Result<bool> {
         .file_name()
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_else(|| "out".into());
-    let tmp = parent.join(format!(".{name}.tether-init.{}", Owner::me().tag()));
+    // Unique per call, not only per process (threads of one process may race too).
+    static CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = parent.join(format!(".{name}.tether-init.{}.{call}", Owner::me().tag()));
     let built = build(study, &tmp);
     let res = built.and_then(|()| match std::fs::rename(&tmp, out) {
         Ok(()) => Ok(true),
@@ -297,5 +306,37 @@ fn ours(kind: &str, path: &Path) -> bool {
             t.contains("# tether study `") && t.contains("# spec sha256 ")
         }
         _ => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Many processes (here threads) preparing one new directory at once all succeed: one
+    /// creates it, every other joins it; none refuses it as foreign.
+    #[test]
+    fn simultaneous_starts_all_create_or_join() {
+        let spec = "[study]\nname = \"race\"\nseed = 1\ncases = 4\n\
+                    [sample]\n\"initial.alpha_rad\" = { dist = \"uniform\", lo = -0.2, hi = 0.0 }\n";
+        let study = Study::from_text(spec, "test", None, "race").unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        for round in 0..40 {
+            let out = dir.path().join(format!("d{round}"));
+            let results: Vec<Result<Joined>> = std::thread::scope(|sc| {
+                let handles: Vec<_> = (0..8)
+                    .map(|_| sc.spawn(|| prepare(&study, &out, false, false).map(|(_, j)| j)))
+                    .collect();
+                handles.into_iter().map(|h| h.join().unwrap()).collect()
+            });
+            let created = results
+                .iter()
+                .filter(|r| matches!(r, Ok(Joined::Created)))
+                .count();
+            for r in &results {
+                assert!(r.is_ok(), "round {round}: {:#}", r.as_ref().unwrap_err());
+            }
+            assert_eq!(created, 1, "round {round}: {results:?}");
+        }
     }
 }
