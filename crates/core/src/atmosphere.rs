@@ -336,13 +336,13 @@ impl Atmosphere {
     /// band (underflows gracefully to 0). NaN gives NaN.
     #[inline]
     pub fn density(&self, altitude_m: f64) -> f64 {
-        let k = self.band_index(altitude_m);
-        self.scale * self.rho0[k] * (-(altitude_m - self.base[k]) * self.inv_h[k]).exp()
+        self.scale * self.exit_point(altitude_m).rho
     }
 
     /// Where a tether starting at `altitude_m` (m) starts in the table: its
     /// band and the (unscaled) density there, looked up once for every walk
     /// from that altitude (the drum exit's altitude is constant over a run).
+    #[inline]
     pub fn exit_point(&self, altitude_m: f64) -> ExitPoint {
         let band = self.band_index(altitude_m);
         ExitPoint {
