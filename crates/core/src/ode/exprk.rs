@@ -42,6 +42,7 @@
 use super::adaptive::{
     add_matvec, all_finite, checked_error_norm, Adaptive, ControlParams, RkScheme, SchemeInfo, Step,
 };
+use super::kernels::packed_matvec;
 use super::phi::{PhiBlock, PhiSet};
 use super::{SplitSystem, Stats};
 use std::cell::RefCell;
@@ -100,28 +101,94 @@ pub struct ExpRk43Scheme {
     /// keeps h on a geometric grid for this method).
     cache: [StepSets; CACHED_SIZES],
     cache_next: usize,
-    /// Columns of `da` that can be non-zero.
-    fd_cols: Vec<usize>,
+    /// `da` packed for the products of `eval_n`.
+    shift: Shift,
     /// N(t, y) at the start of the step, then N at stages 2..5.
     n1: Vec<f64>,
     nk: [Vec<f64>; 4],
     /// f(t, y) = A y + N(t, y).
     f1: Vec<f64>,
+    /// y + ψ₁(h/2) F and y + ψ₁(h) F of the current attempt.
+    y_half: Vec<f64>,
+    y_full: Vec<f64>,
     /// Stage vectors, combinations and the error estimate.
     u: Vec<f64>,
     w: [Vec<f64>; 3],
     err: Vec<f64>,
-    /// Dense output: y_prev, F, the ψ₂ and ψ₃ vectors, the step size.
+    /// Dense output: y_prev, F, the ψ₂ and ψ₃ vectors, the step size; `dense_half` is
+    /// y_prev + ψ₁(h/2) F, the start of the midpoint's sum.
     dense: [Vec<f64>; 4],
+    dense_half: Vec<f64>,
     dense_h: f64,
     /// Scratch of `interpolate` (which takes `&self`).
     interp: RefCell<Interp>,
 }
 
-/// What `interpolate` computes with away from the quarters of a step: the φ-functions at θh,
-/// or the solution at the nearest quarter and the one advanced from there.
+/// The columns of `da` that can be non-zero (those of A's touched indices), packed
+/// column-major with `stride` rows (n rounded up to a multiple of 4) for [`packed_matvec`].
+#[derive(Clone, Debug)]
+struct Shift {
+    n: usize,
+    cols: Vec<usize>,
+    packed: Vec<f64>,
+    stride: usize,
+    /// da · y (scratch of `subtract`).
+    product: Vec<f64>,
+}
+
+impl Shift {
+    fn new(n: usize) -> Self {
+        let stride = n.next_multiple_of(4).max(4);
+        Shift {
+            n,
+            cols: Vec::with_capacity(n),
+            packed: vec![0.0; stride * n],
+            stride,
+            product: vec![0.0; stride],
+        }
+    }
+
+    /// No shift: `subtract` does nothing.
+    fn clear(&mut self) {
+        self.cols.clear();
+    }
+
+    /// Packs the columns `cols` of the n×n row-major `da`.
+    fn set(&mut self, da: &[f64], cols: &[usize]) {
+        let n = self.n;
+        self.cols.clear();
+        self.cols.extend_from_slice(cols);
+        for (col, &j) in self.packed.chunks_exact_mut(self.stride).zip(cols) {
+            for (i, v) in col[..n].iter_mut().enumerate() {
+                *v = da[i * n + j];
+            }
+            col[n..].fill(0.0);
+        }
+    }
+
+    /// out −= da · y (each row's sum over the columns in order).
+    fn subtract(&mut self, y: &[f64], out: &mut [f64]) {
+        let k = self.cols.len();
+        if k == 0 {
+            return;
+        }
+        let packed = &self.packed[..self.stride * k];
+        packed_matvec(self.stride, packed, &self.cols, y, &mut self.product);
+        for (o, d) in out.iter_mut().zip(&self.product) {
+            *o -= d;
+        }
+    }
+}
+
+/// What `interpolate` computes with: the dense output at the quarters of the last accepted
+/// step once computed (the tracker and the event locator both ask for the midpoint), and,
+/// away from the quarters, the φ-functions at θh or the solution at the nearest quarter and
+/// the one advanced from there.
 #[derive(Clone, Debug)]
 struct Interp {
+    /// The dense output at [`DENSE_FRACTIONS`], where `known`.
+    quarters: [Vec<f64>; 3],
+    known: [bool; 3],
     block: PhiBlock,
     ps: PhiSet,
     x0: Vec<f64>,
@@ -164,11 +231,20 @@ impl StepSets {
 
     /// The set at fraction θ of the step, if θ is one of the quarters.
     fn at_fraction(&self, theta: f64) -> Option<&PhiSet> {
-        let k = DENSE_FRACTIONS
-            .iter()
-            .position(|f| (theta - f).abs() <= FRACTION_SNAP)?;
-        Some([&self.quarter, &self.half, &self.three_quarters][k])
+        quarter_index(theta).map(|k| self.at_quarter(k))
     }
+
+    /// The set at `DENSE_FRACTIONS[k]`.
+    fn at_quarter(&self, k: usize) -> &PhiSet {
+        [&self.quarter, &self.half, &self.three_quarters][k]
+    }
+}
+
+/// The index in [`DENSE_FRACTIONS`] of the fraction θ snaps to, if any.
+fn quarter_index(theta: f64) -> Option<usize> {
+    DENSE_FRACTIONS
+        .iter()
+        .position(|f| (theta - f).abs() <= FRACTION_SNAP)
 }
 
 impl SchemeInfo for ExpRk43Scheme {
@@ -183,16 +259,21 @@ impl SchemeInfo for ExpRk43Scheme {
             sets: StepSets::new(dim),
             cache: std::array::from_fn(|_| StepSets::new(dim)),
             cache_next: 0,
-            fd_cols: Vec::with_capacity(dim),
+            shift: Shift::new(dim),
             n1: v(),
             nk: [v(), v(), v(), v()],
             f1: v(),
+            y_half: v(),
+            y_full: v(),
             u: v(),
             w: [v(), v(), v()],
             err: v(),
             dense: [v(), v(), v(), v()],
+            dense_half: v(),
             dense_h: 0.0,
             interp: RefCell::new(Interp {
+                quarters: [v(), v(), v()],
+                known: [false; 3],
                 block: PhiBlock::new(dim),
                 ps: PhiSet::new(dim),
                 x0: vec![0.0; dim],
@@ -212,18 +293,13 @@ impl ExpRk43Scheme {
     /// N'(t, y) = N(t, y) − `da` · y, the nonlinear part that goes with `a`.
     fn eval_n<S: SplitSystem + ?Sized>(
         sys: &mut S,
-        da: &[f64],
-        cols: &[usize],
+        shift: &mut Shift,
         t: f64,
         y: &[f64],
         out: &mut [f64],
     ) {
         sys.nonlinear(t, y, out);
-        let n = y.len();
-        for (i, o) in out.iter_mut().enumerate() {
-            let row = &da[i * n..(i + 1) * n];
-            *o -= cols.iter().map(|&j| row[j] * y[j]).sum::<f64>();
-        }
+        shift.subtract(y, out);
     }
 
     /// Moves the linearisation of N with respect to the variables of A's active block into A:
@@ -242,8 +318,7 @@ impl ExpRk43Scheme {
     ) {
         let n = self.n;
         self.da.fill(0.0);
-        self.fd_cols.clear();
-        self.fd_cols.extend_from_slice(self.block.touched());
+        self.shift.clear();
         for &j in self.block.touched() {
             let d = f64::EPSILON.sqrt() * y[j].abs().max(1.0);
             self.u.copy_from_slice(y);
@@ -257,17 +332,14 @@ impl ExpRk43Scheme {
         }
         if !all_finite(&self.da) {
             self.da.fill(0.0);
-            self.fd_cols.clear();
             return;
         }
         for (a, d) in self.a.iter_mut().zip(&self.da) {
             *a += d;
         }
+        self.shift.set(&self.da, self.block.touched());
         // N' = N − da·y at the start point.
-        for i in 0..n {
-            let row = &self.da[i * n..(i + 1) * n];
-            self.n1[i] -= self.fd_cols.iter().map(|&j| row[j] * y[j]).sum::<f64>();
-        }
+        self.shift.subtract(y, &mut self.n1);
         self.block.set(&self.a);
     }
 
@@ -287,65 +359,62 @@ impl ExpRk43Scheme {
         self.sets.compute(&mut self.block, h);
     }
 
-    /// u = y + ψ₁(τ) F + Σ ψₖ(τ) wₖ over the given sets.
-    fn combine(&mut self, y: &[f64], terms: &[(bool, [bool; 3])]) {
-        self.u.copy_from_slice(y);
-        for &(use_full, on) in terms {
-            let ps = if use_full {
-                &self.sets.full
-            } else {
-                &self.sets.half
-            };
-            let w = [
-                on[0].then_some(&self.w[0][..]),
-                on[1].then_some(&self.w[1][..]),
-                on[2].then_some(&self.w[2][..]),
-            ];
-            self.block.apply_add(ps, w, &mut self.u);
-        }
-    }
-
     /// Evaluates N at stage `k` (0-based, ≥ 1) from the state in `u`; D is kept in `nk`.
     fn stage<S: SplitSystem + ?Sized>(&mut self, sys: &mut S, t: f64, h: f64, k: usize) {
         let d = &mut self.nk[k - 1];
-        Self::eval_n(sys, &self.da, &self.fd_cols, t + C[k] * h, &self.u, d);
+        Self::eval_n(sys, &mut self.shift, t + C[k] * h, &self.u, d);
         for i in 0..self.n {
             d[i] -= self.n1[i];
         }
     }
 
-    /// Stages 2–5 (their D = N − N₁ in `nk`).
+    /// Stages 2–5 (their D = N − N₁ in `nk`). y + ψ₁(h/2) F (which is U₂) and y + ψ₁(h) F
+    /// are formed once: U₃ and U₅ start from the first, U₄ and y₁ from the second.
     fn stages<S: SplitSystem + ?Sized>(&mut self, sys: &mut S, t: f64, h: f64, y: &[f64]) {
         let n = self.n;
-        self.w[0].copy_from_slice(&self.f1);
-        self.combine(y, &[(false, [true, false, false])]);
+        let f = Some(&self.f1[..]);
+        self.y_half.copy_from_slice(y);
+        self.block
+            .apply_add(&self.sets.half, [f, None, None], &mut self.y_half);
+        self.y_full.copy_from_slice(y);
+        self.block
+            .apply_add(&self.sets.full, [f, None, None], &mut self.y_full);
+        self.u.copy_from_slice(&self.y_half);
         self.stage(sys, t, h, 1);
         for i in 0..n {
             self.w[1][i] = 4.0 * self.nk[0][i] / h;
         }
-        self.combine(y, &[(false, [true, true, false])]);
+        self.u.copy_from_slice(&self.y_half);
+        self.block
+            .apply_add(&self.sets.half, [None, Some(&self.w[1]), None], &mut self.u);
         self.stage(sys, t, h, 2);
         for i in 0..n {
             self.w[1][i] = (self.nk[0][i] + self.nk[1][i]) / h;
         }
-        self.combine(y, &[(true, [true, true, false])]);
+        self.u.copy_from_slice(&self.y_full);
+        self.block
+            .apply_add(&self.sets.full, [None, Some(&self.w[1]), None], &mut self.u);
         self.stage(sys, t, h, 3);
-        self.stage5_state(y, h);
+        self.stage5_state(h);
         self.stage(sys, t, h, 4);
     }
 
     /// U₅ into `u`: a half-step and a full-step part.
-    fn stage5_state(&mut self, y: &[f64], h: f64) {
+    fn stage5_state(&mut self, h: f64) {
         let n = self.n;
         let h2 = h * h;
-        let [w0, w1, w2] = &mut self.w;
-        w0.copy_from_slice(&self.f1);
+        let [_, w1, w2] = &mut self.w;
         for i in 0..n {
             let e = self.nk[0][i] + self.nk[1][i] - self.nk[2][i];
             w1[i] = (2.0 * e + self.nk[2][i]) / h;
             w2[i] = -4.0 * e / h2;
         }
-        self.combine(y, &[(false, [true, true, true])]);
+        self.u.copy_from_slice(&self.y_half);
+        self.block.apply_add(
+            &self.sets.half,
+            [None, Some(&self.w[1]), Some(&self.w[2])],
+            &mut self.u,
+        );
         for i in 0..n {
             let e = self.nk[0][i] + self.nk[1][i] - self.nk[2][i];
             self.w[1][i] = e / (4.0 * h);
@@ -359,20 +428,19 @@ impl ExpRk43Scheme {
     }
 
     /// y₁ into `y_new` and the error estimate into `err`.
-    fn solution(&mut self, y: &[f64], y_new: &mut [f64], h: f64) {
+    fn solution(&mut self, y_new: &mut [f64], h: f64) {
         let n = self.n;
         let h2 = h * h;
-        let [w0, w1, w2] = &mut self.w;
-        w0.copy_from_slice(&self.f1);
+        let [_, w1, w2] = &mut self.w;
         for i in 0..n {
             let (d4, d5) = (self.nk[2][i], self.nk[3][i]);
             w1[i] = (4.0 * d5 - d4) / h;
             w2[i] = (4.0 * d4 - 8.0 * d5) / h2;
         }
-        y_new.copy_from_slice(y);
+        y_new.copy_from_slice(&self.y_full);
         self.block.apply_add(
             &self.sets.full,
-            [Some(&self.w[0]), Some(&self.w[1]), Some(&self.w[2])],
+            [None, Some(&self.w[1]), Some(&self.w[2])],
             y_new,
         );
         for i in 0..n {
@@ -399,13 +467,15 @@ impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
             c.clear();
         }
         self.da.fill(0.0);
-        self.fd_cols.clear();
+        self.shift.clear();
         sys.nonlinear(t, y, &mut self.n1);
         stats.rhs_evals += 1;
         if a_finite && all_finite(&self.n1) && all_finite(y) {
             self.refine(sys, t, y, stats);
         }
-        self.interp.borrow_mut().block.set(&self.a);
+        let interp = self.interp.get_mut();
+        interp.block.set(&self.a);
+        interp.known = [false; 3];
         self.f1.copy_from_slice(&self.n1);
         add_matvec(&self.a, y, &mut self.f1);
         self.dense[0].copy_from_slice(y);
@@ -421,7 +491,7 @@ impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
     }
 
     fn eval_full(&mut self, sys: &mut S, t: f64, y: &[f64], f: &mut [f64]) {
-        Self::eval_n(sys, &self.da, &self.fd_cols, t, y, f);
+        Self::eval_n(sys, &mut self.shift, t, y, f);
         add_matvec(&self.a, y, f);
     }
 
@@ -429,7 +499,7 @@ impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
         self.prepare(at.h, stats);
         self.stages(sys, at.t, at.h, at.y);
         stats.rhs_evals += 4;
-        self.solution(at.y, yn, at.h);
+        self.solution(yn, at.h);
         checked_error_norm(sys, &self.err, at.y, yn, &at.tol)
     }
 
@@ -437,7 +507,7 @@ impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
     /// Returns false if N there is non-finite.
     fn accept(&mut self, sys: &mut S, at: &Step<'_>, y_new: &[f64], stats: &mut Stats) -> bool {
         // Next N₁ into u (scratch) before committing anything.
-        Self::eval_n(sys, &self.da, &self.fd_cols, at.t_new, y_new, &mut self.u);
+        Self::eval_n(sys, &mut self.shift, at.t_new, y_new, &mut self.u);
         stats.rhs_evals += 1;
         if !all_finite(&self.u) {
             return false;
@@ -452,7 +522,9 @@ impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
             d2[i] = (4.0 * d5 - d4) / h;
             d3[i] = (4.0 * d4 - 8.0 * d5) / h2;
         }
+        self.dense_half.copy_from_slice(&self.y_half);
         self.dense_h = h;
+        self.interp.get_mut().known = [false; 3];
         self.n1.copy_from_slice(&self.u);
         self.f1.copy_from_slice(&self.n1);
         add_matvec(&self.a, y_new, &mut self.f1);
@@ -466,12 +538,30 @@ impl<S: SplitSystem + ?Sized> RkScheme<S> for ExpRk43Scheme {
             return;
         }
         let mut guard = self.interp.borrow_mut();
-        let Interp { block, ps, x0, x } = &mut *guard;
+        let Interp {
+            quarters,
+            known,
+            block,
+            ps,
+            x0,
+            x,
+        } = &mut *guard;
         let d = [Some(&d1[..]), Some(&d2[..]), Some(&d3[..])];
         // The stepper's sets are those of the last attempted h, which is the accepted step's.
         let sets = (self.sets.full.tau == self.dense_h).then_some(&self.sets);
-        if let Some(set) = sets.and_then(|s| s.at_fraction(theta)) {
-            block.apply_add(set, d, out);
+        if let Some((sets, k)) = sets.zip(quarter_index(theta)) {
+            if !known[k] {
+                let q = &mut quarters[k];
+                if k == 1 {
+                    q.copy_from_slice(&self.dense_half);
+                    block.apply_add(sets.at_quarter(k), [None, d[1], d[2]], q);
+                } else {
+                    q.copy_from_slice(d0);
+                    block.apply_add(sets.at_quarter(k), d, q);
+                }
+                known[k] = true;
+            }
+            out.copy_from_slice(&quarters[k]);
             return;
         }
         // From the nearest quarter of the step, whose ψ are at hand, by the series on vectors.

@@ -35,6 +35,7 @@ pub mod dop853;
 pub mod dopri5;
 pub mod events;
 pub mod exprk;
+pub(crate) mod kernels;
 pub mod phi;
 pub mod root;
 pub mod test_problems;

@@ -18,6 +18,8 @@
 // Index loops mirror the matrix formulas.
 #![allow(clippy::needless_range_loop)]
 
+use super::kernels::{matmul, mul_rows, packed_matvec};
+
 /// Taylor terms of φ₄ at the scaled argument (‖X‖₁ ≤ 1/2): the first omitted term is below
 /// 0.5¹² / 16! ≈ 10⁻¹⁷.
 const TAYLOR_TERMS: usize = 12;
@@ -39,6 +41,11 @@ pub struct PhiSet {
     e: Vec<f64>,
     p: [Vec<f64>; 4],
     tail: [Vec<f64>; 3],
+    /// What [`PhiBlock::apply_add`] multiplies with: for k = 1, 2, 3 the core rows of ψₖ
+    /// followed by the tail rows A_tail,core ψₖ₊₁ and zero rows up to a multiple of four
+    /// ([`PhiBlock::stride`]), column-major, so that a product is a sum of columns held in
+    /// registers ([`column_sums`]).
+    cols: [Vec<f64>; 3],
 }
 
 /// The constant matrix A split into its core block and tail rows, with scratch for computing
@@ -62,7 +69,7 @@ pub struct PhiBlock {
     norm1: f64,
     /// Scratch matrices.
     x: Vec<f64>,
-    /// Core components of a vector being multiplied.
+    /// Core components of a vector being multiplied; the row sums of `apply_add`.
     gather: Vec<f64>,
     t1: Vec<f64>,
     t2: Vec<f64>,
@@ -80,23 +87,7 @@ impl PhiSet {
             e: z(),
             p: [z(), z(), z(), z()],
             tail: [z(), z(), z()],
-        }
-    }
-}
-
-/// c = a b for m×m row-major matrices.
-fn matmul(m: usize, a: &[f64], b: &[f64], c: &mut [f64]) {
-    for i in 0..m {
-        let row = &mut c[i * m..(i + 1) * m];
-        row.fill(0.0);
-        for k in 0..m {
-            let aik = a[i * m + k];
-            if aik != 0.0 {
-                let bk = &b[k * m..(k + 1) * m];
-                for j in 0..m {
-                    row[j] += aik * bk[j];
-                }
-            }
+            cols: std::array::from_fn(|_| vec![0.0; (n + 4) * n]),
         }
     }
 }
@@ -121,7 +112,7 @@ impl PhiBlock {
             a_tail: vec![0.0; n * n],
             norm1: 0.0,
             x: vec![0.0; n * n],
-            gather: vec![0.0; n],
+            gather: vec![0.0; n + 4],
             t1: vec![0.0; n * n],
             t2: vec![0.0; n * n],
             deriv: vec![0.0; n],
@@ -173,6 +164,14 @@ impl PhiBlock {
         self.active.len()
     }
 
+    /// Rows of the packed [`PhiSet`] columns: core and tail rows, rounded up to a multiple of
+    /// four (at least four).
+    fn stride(&self) -> usize {
+        (self.active.len() + self.tail.len())
+            .next_multiple_of(4)
+            .max(4)
+    }
+
     /// Every index A touches (a non-zero row or column), ascending.
     pub fn touched(&self) -> &[usize] {
         &self.touched
@@ -192,15 +191,23 @@ impl PhiBlock {
         self.tail_rows(out);
     }
 
-    /// out.tail[k] = A_tail,core ψₖ₊₂ (t×m), k = 0, 1, 2.
+    /// out.tail[k] = A_tail,core ψₖ₊₂ (t×m), k = 0, 1, 2, then the packed `out.cols`.
     fn tail_rows(&self, out: &mut PhiSet) {
         let (m, t) = (self.active.len(), self.tail.len());
         for k in 0..3 {
-            let (p, dst) = (&out.p[k + 1], &mut out.tail[k]);
-            for r in 0..t {
-                for c in 0..m {
-                    dst[r * m + c] = (0..m).map(|j| self.a_tail[r * m + j] * p[j * m + c]).sum();
+            mul_rows(m, t, &self.a_tail, &out.p[k + 1], &mut out.tail[k]);
+        }
+        let stride = self.stride();
+        for k in 0..3 {
+            let (core, tail, cols) = (&out.p[k], &out.tail[k], &mut out.cols[k]);
+            for (c, col) in cols[..stride * m].chunks_exact_mut(stride).enumerate() {
+                for r in 0..m {
+                    col[r] = core[r * m + c];
                 }
+                for r in 0..t {
+                    col[m + r] = tail[r * m + c];
+                }
+                col[m + t..].fill(0.0);
             }
         }
     }
@@ -412,20 +419,19 @@ impl PhiBlock {
     /// a zero vector.
     pub fn apply_add(&mut self, ps: &PhiSet, w: [Option<&[f64]>; 3], out: &mut [f64]) {
         let m = self.active.len();
+        let stride = self.stride();
         let tau = ps.tau;
         let poly = [tau, 0.5 * tau * tau, tau * tau * tau / 6.0];
-        let g = &mut self.gather[..m];
+        let acc = &mut self.gather[..stride];
         for (k, wk) in w.iter().enumerate() {
             let Some(wk) = wk else { continue };
-            for (gc, &jc) in g.iter_mut().zip(&self.active) {
-                *gc = wk[jc];
+            let cols = &ps.cols[k][..stride * m];
+            packed_matvec(stride, cols, &self.active, wk, acc);
+            for (&a, &ir) in acc[..m].iter().zip(&self.active) {
+                out[ir] += a;
             }
-            let dot = |row: &[f64]| row.iter().zip(g.iter()).map(|(a, b)| a * b).sum::<f64>();
-            for (row, &ir) in ps.p[k].chunks_exact(m.max(1)).zip(&self.active) {
-                out[ir] += dot(row);
-            }
-            for (row, &ir) in ps.tail[k].chunks_exact(m.max(1)).zip(&self.tail) {
-                out[ir] += poly[k] * wk[ir] + dot(row);
+            for (&a, &ir) in acc[m..].iter().zip(&self.tail) {
+                out[ir] += poly[k] * wk[ir] + a;
             }
             for &i in &self.inactive {
                 out[i] += poly[k] * wk[i];

@@ -5,6 +5,7 @@
 //! stage there.
 
 use crate::model::{Latches, Model, Outputs};
+use crate::ode::kernels::packed_matvec;
 use crate::ode::{OdeSystem, SplitSystem};
 use crate::state::StateLayout;
 
@@ -23,6 +24,14 @@ pub struct ScaledSystem<'a> {
     /// Evaluations so far.
     pub evals: u64,
     a_lin: Vec<f64>,
+    /// A's non-zero block packed for [`packed_matvec`]: its columns are those of q and q̇
+    /// (`lin_cols`), its rows those of q and (u₁, q̇) (`lin_rows`, padded to `lin_stride`).
+    lin_packed: Vec<f64>,
+    lin_rows: Vec<usize>,
+    lin_cols: Vec<usize>,
+    lin_stride: usize,
+    /// A y on `lin_rows` (scratch of `nonlinear`).
+    lin_acc: Vec<f64>,
     /// The last [`CACHE_SLOTS`] evaluations (time, latches, internal state, outputs), so that
     /// the driver's event and output evaluation at a step end reuses the stepper's own stage
     /// there (Dopri5's FSAL stage, DOP853's end-point stage) instead of repeating it.
@@ -55,6 +64,17 @@ impl<'a> ScaledSystem<'a> {
         scale[sl.alpha_rate()] = model.omega;
         scale[sl.beta_rate()] = model.omega;
         let a_lin = linear_matrix(model, &scale);
+        // Only the rows of q and of (u₁, q̇) are non-zero in A, and only the columns of q and
+        // q̇ (not u₁).
+        let lin_rows: Vec<usize> = sl.modal_coords().chain(sl.axial_rates()).collect();
+        let lin_cols: Vec<usize> = sl.modal_coords().chain(sl.modal_rates()).collect();
+        let lin_stride = lin_rows.len().next_multiple_of(4);
+        let mut lin_packed = vec![0.0; lin_stride * lin_cols.len()];
+        for (col, &c) in lin_packed.chunks_exact_mut(lin_stride).zip(&lin_cols) {
+            for (v, &r) in col.iter_mut().zip(&lin_rows) {
+                *v = a_lin[r * n + c];
+            }
+        }
         ScaledSystem {
             model,
             latches: Latches::default(),
@@ -64,6 +84,11 @@ impl<'a> ScaledSystem<'a> {
             out: Outputs::default(),
             evals: 0,
             a_lin,
+            lin_packed,
+            lin_rows,
+            lin_cols,
+            lin_stride,
+            lin_acc: vec![0.0; lin_stride],
             cache: std::array::from_fn(|_| CacheSlot {
                 t: f64::NAN,
                 latches: Latches::default(),
@@ -185,16 +210,9 @@ impl SplitSystem for ScaledSystem<'_> {
     }
     fn nonlinear(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
         self.rhs(t, y, out);
-        let n = y.len();
-        let sl = self.model.layout();
-        // Only the rows of q and of (u₁, q̇) are non-zero in A, and only the columns of q and
-        // q̇ (not u₁).
-        for r in sl.modal_coords().chain(sl.axial_rates()) {
-            let row = &self.a_lin[r * n..(r + 1) * n];
-            let mut v = 0.0;
-            for c in sl.modal_coords().chain(sl.modal_rates()) {
-                v += row[c] * y[c];
-            }
+        let acc = &mut self.lin_acc;
+        packed_matvec(self.lin_stride, &self.lin_packed, &self.lin_cols, y, acc);
+        for (&r, v) in self.lin_rows.iter().zip(acc.iter()) {
             out[r] -= v;
         }
     }
