@@ -12,6 +12,10 @@ use crate::trig::TrigTable;
 
 /// Gauss–Legendre order used along the tether for inverse-square gravity.
 const GL_N: usize = 8;
+
+/// Relative margin of [`Model::satellite_altitude_floor_m`] below the exact lower bound: 10⁻¹²
+/// of the orbit radius (about 7 µm), some 500 times the rounding of the altitude formula.
+const ALTITUDE_FLOOR_SLACK: f64 = 1e-12;
 /// Largest ν.
 const MAXM: usize = crate::params::MAX_MODES;
 /// Size of the (u₁, q̇) system for the largest ν.
@@ -473,6 +477,22 @@ impl Model {
     pub fn satellite_altitude_m(&self, y: &[f64]) -> f64 {
         let c = y[self.i_alpha()].cos() * y[self.i_beta()].cos();
         self.altitude_at(self.satellite_distance_m(y), c)
+    }
+
+    /// A lower bound of the altitude [`Model::satellite_altitude_m`] computes, that needs no
+    /// angle [m]: at distance y(L) = `distance_m` the exact altitude is smallest where
+    /// cos α cos β = ±1 (the satellite on the line through the Earth's centre), R − |y(L)| − R_E.
+    /// For |y(L)| ≤ R/2 the computed square root is within 9ε·R of the exact one (the argument
+    /// is at least (R/2)² and rounded to within 4ε(R + |y(L)|)²), so the bound less
+    /// [`ALTITUDE_FLOOR_SLACK`]·R is never above a computed altitude; beyond R/2 (no tether
+    /// this model takes) the bound is −∞.
+    pub fn satellite_altitude_floor_m(&self, distance_m: f64) -> f64 {
+        if distance_m.is_nan() || distance_m.abs() > 0.5 * self.radius {
+            return f64::NEG_INFINITY;
+        }
+        (self.radius - distance_m.abs())
+            - self.params.orbit.earth_radius_m
+            - ALTITUDE_FLOOR_SLACK * self.radius
     }
 
     /// [`Model::satellite_altitude_m`] from the distance y(L) [m] and cos α cos β (the
@@ -1619,6 +1639,51 @@ mod tests {
         assert_eq!(SidePiece::Positive.force_and_rate(6.0, lim), (6.0, 6.0));
         assert_eq!(SidePiece::Negative.force_and_rate(0.5, lim), (0.5, -0.5));
         assert_eq!(SidePiece::Low.force_and_rate(-4.0, lim), (-lim, lim));
+    }
+
+    #[test]
+    fn the_altitude_floor_is_below_every_computed_altitude() {
+        // The tracker skips a point's cosines when this floor is above the lowest altitude so
+        // far, which leaves the minimum bit-for-bit as it was only if no computed altitude is
+        // ever below the floor: checked over distances from 0 to R/2 (both signs) and angles
+        // that put the satellite on, near and far from the line through the Earth's centre
+        // (cos α cos β = ±1 give the exact minimum, where rounding alone separates the two).
+        let model = Model::new(&Params::paper_thrust());
+        let sl = model.layout();
+        let mut y = model.initial_state();
+        let r = model.radius;
+        let mut tight: f64 = f64::INFINITY;
+        for k in 0..=400 {
+            let d = (k as f64 / 400.0 - 0.5) * r;
+            y[sl.length()] = d;
+            for i in 0..model.nu {
+                y[sl.modal(i)] = 0.0;
+            }
+            assert_eq!(model.satellite_distance_m(&y), d);
+            let floor = model.satellite_altitude_floor_m(d);
+            for (a, b) in [
+                (0.0, 0.0),
+                (std::f64::consts::PI, 0.0),
+                (1e-9, -1e-9),
+                (0.3, 1.2),
+            ] {
+                y[sl.alpha()] = a;
+                y[sl.beta()] = b;
+                let h = model.satellite_altitude_m(&y);
+                assert!(
+                    h >= floor,
+                    "d {d}, angles {a} {b}: altitude {h} below floor {floor}"
+                );
+                tight = tight.min(h - floor);
+            }
+        }
+        // The floor is the minimum less its slack (1e-12 R, about 7 µm), not a loose bound.
+        assert!(tight < 1e-11 * r, "{tight}");
+        assert_eq!(model.satellite_altitude_floor_m(0.6 * r), f64::NEG_INFINITY);
+        assert_eq!(
+            model.satellite_altitude_floor_m(f64::NAN),
+            f64::NEG_INFINITY
+        );
     }
 
     #[test]

@@ -49,6 +49,13 @@ impl Extremes {
         self.max_abs_alpha_rad = self.max_abs_alpha_rad.max(y[sl.alpha()].abs());
         self.max_abs_beta_rad = self.max_abs_beta_rad.max(y[sl.beta()].abs());
         self.max_length_m = self.max_length_m.max(y[sl.length()]);
+        // A point whose altitude cannot be below the lowest so far whatever its angles leaves
+        // the minimum as it is: its two cosines are not needed (most points of a retrieval,
+        // whose lowest altitude is at full deployment).
+        let floor = model.satellite_altitude_floor_m(model.satellite_distance_m(y));
+        if floor > self.min_satellite_altitude_m {
+            return;
+        }
         let h = model.satellite_altitude_m(y);
         if h.is_finite() {
             self.min_satellite_altitude_m = self.min_satellite_altitude_m.min(h);
