@@ -62,6 +62,7 @@ fn mul_rows_n<const M: usize>(rows: usize, a: &[f64], b: &[f64], c: &mut [f64]) 
 /// acc[..stride] = Σⱼ cols[j] · w[index[j]] for a column-major matrix whose columns hold
 /// `stride` rows, each row summed in column order from −0 (as `Iterator::sum` does). Strides
 /// that are multiples of 4 up to 24 keep the sums in registers ([`column_sums`]).
+#[inline]
 pub(crate) fn packed_matvec(
     stride: usize,
     cols: &[f64],

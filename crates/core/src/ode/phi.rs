@@ -65,6 +65,9 @@ pub struct PhiBlock {
     a: Vec<f64>,
     /// A on the tail rows and core columns (t×m row-major).
     a_tail: Vec<f64>,
+    /// A on the core columns, core rows then tail rows, packed like [`PhiSet`]'s columns
+    /// (for [`Self::mul_a`]).
+    a_cols: Vec<f64>,
     /// ‖A‖₁ of the core block.
     norm1: f64,
     /// Scratch matrices.
@@ -110,6 +113,7 @@ impl PhiBlock {
             inactive: Vec::with_capacity(n),
             a: vec![0.0; n * n],
             a_tail: vec![0.0; n * n],
+            a_cols: vec![0.0; (n + 4) * n],
             norm1: 0.0,
             x: vec![0.0; n * n],
             gather: vec![0.0; n + 4],
@@ -156,6 +160,19 @@ impl PhiBlock {
             norm1 = norm1.max(col);
         }
         self.norm1 = norm1;
+        let (m, t, stride) = (self.active.len(), self.tail.len(), self.stride());
+        for (c, col) in self.a_cols[..stride * m]
+            .chunks_exact_mut(stride)
+            .enumerate()
+        {
+            for r in 0..m {
+                col[r] = self.a[r * m + c];
+            }
+            for r in 0..t {
+                col[m + r] = self.a_tail[r * m + c];
+            }
+            col[m + t..].fill(0.0);
+        }
         a_full.iter().all(|v| v.is_finite())
     }
 
@@ -397,21 +414,18 @@ impl PhiBlock {
     }
 
     /// out = A v for a full-length v (core rows from the core block, tail rows from the tail
-    /// rows, zero elsewhere).
+    /// rows, zero elsewhere; each row's sum over the core columns in order).
     fn mul_a(&mut self, v: &[f64], out: &mut [f64]) {
         let m = self.active.len();
-        for (gc, &jc) in self.gather[..m].iter_mut().zip(&self.active) {
-            *gc = v[jc];
-        }
+        let stride = self.stride();
+        let acc = &mut self.gather[..stride];
+        packed_matvec(stride, &self.a_cols[..stride * m], &self.active, v, acc);
         out[..self.n].fill(0.0);
-        let g = &self.gather[..m];
-        let dot = |row: &[f64]| row.iter().zip(g).map(|(a, b)| a * b).sum::<f64>();
-        for (row, &ir) in self.a[..m * m].chunks_exact(m.max(1)).zip(&self.active) {
-            out[ir] = dot(row);
+        for (&a, &ir) in acc[..m].iter().zip(&self.active) {
+            out[ir] = a;
         }
-        let t = self.tail.len();
-        for (row, &ir) in self.a_tail[..t * m].chunks_exact(m.max(1)).zip(&self.tail) {
-            out[ir] = dot(row);
+        for (&a, &ir) in acc[m..].iter().zip(&self.tail) {
+            out[ir] = a;
         }
     }
 
