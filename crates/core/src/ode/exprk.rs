@@ -71,13 +71,13 @@ const FRACTION_SNAP: f64 = 1e-10;
 ///
 /// Work per accepted step: 5 evaluations of `nonlinear` (4 per rejected retry; the first
 /// stage of the next step is evaluated when a step is accepted, so a driver's event check at
-/// the step end finds it in its cache), 7 products with the φ-functions of the active block of
-/// A, and, whenever h takes a value not among the last eight (the driver keeps h on the grid
-/// 2^(k/4) s), one computation of the φ-functions at h/4 with three combinations for h/2,
-/// 3h/4 and h ([`StepSets`]). `Stats::rhs_evals` counts
+/// the step end finds it in its cache), 12 products of a ψₖ of the active block of A with a
+/// vector per attempt, and, whenever h takes a value not among the last eight (the driver
+/// keeps h on the grid 2^(k/4) s), one computation of the φ-functions at h/4 with three
+/// combinations for h/2, 3h/4 and h ([`StepSets`]). `Stats::rhs_evals` counts
 /// `nonlinear` calls. Controller: safety 0.9, ratio in [0.2, 5], exponent 1/4.
 /// An `interpolate` at ¼, ½ or ¾ of a step (the event locator's and the tracker's points)
-/// uses the step's sets; elsewhere (root finding, the tracker's dip search, the locator's
+/// uses the step's sets (3 products, 2 at ½, once per step: the value is kept); elsewhere (root finding, the tracker's dip search, the locator's
 /// refinement) it advances the solution at the nearest quarter of the step by the Taylor
 /// series on vectors ([`PhiBlock::advance`], a few dozen matrix–vector products), and only
 /// when that series declines (‖δA‖₁ > 4 with δ up to h/8) computes the φ-functions at θh

@@ -42,9 +42,8 @@ pub struct PhiSet {
     p: [Vec<f64>; 4],
     tail: [Vec<f64>; 3],
     /// What [`PhiBlock::apply_add`] multiplies with: for k = 1, 2, 3 the core rows of ψₖ
-    /// followed by the tail rows A_tail,core ψₖ₊₁ and zero rows up to a multiple of four
-    /// ([`PhiBlock::stride`]), column-major, so that a product is a sum of columns held in
-    /// registers ([`column_sums`]).
+    /// followed by the tail rows A_tail,core ψₖ₊₁, packed by [`pack_columns`], so that a
+    /// product is a sum of columns held in registers (`kernels::packed_matvec`).
     cols: [Vec<f64>; 3],
 }
 
@@ -65,14 +64,14 @@ pub struct PhiBlock {
     a: Vec<f64>,
     /// A on the tail rows and core columns (t×m row-major).
     a_tail: Vec<f64>,
-    /// A on the core columns, core rows then tail rows, packed like [`PhiSet`]'s columns
-    /// (for [`Self::mul_a`]).
+    /// A on the core columns, core rows then tail rows, packed by [`pack_columns`] (for
+    /// [`Self::mul_a`]).
     a_cols: Vec<f64>,
     /// ‖A‖₁ of the core block.
     norm1: f64,
     /// Scratch matrices.
     x: Vec<f64>,
-    /// Core components of a vector being multiplied; the row sums of `apply_add`.
+    /// Row sums of `apply_add` and `mul_a` (one per packed row).
     gather: Vec<f64>,
     t1: Vec<f64>,
     t2: Vec<f64>,
@@ -92,6 +91,21 @@ impl PhiSet {
             tail: [z(), z(), z()],
             cols: std::array::from_fn(|_| vec![0.0; (n + 4) * n]),
         }
+    }
+}
+
+/// Packs the core columns of a matrix given as its m×m core block `core` and its t×m tail rows
+/// `tail` (both row-major) into `dst`: column-major, core rows then tail rows, zero up to
+/// `stride` rows per column (the layout `kernels::packed_matvec` multiplies with).
+fn pack_columns(m: usize, t: usize, stride: usize, core: &[f64], tail: &[f64], dst: &mut [f64]) {
+    for (c, col) in dst[..stride * m].chunks_exact_mut(stride).enumerate() {
+        for r in 0..m {
+            col[r] = core[r * m + c];
+        }
+        for r in 0..t {
+            col[m + r] = tail[r * m + c];
+        }
+        col[m + t..].fill(0.0);
     }
 }
 
@@ -160,19 +174,8 @@ impl PhiBlock {
             norm1 = norm1.max(col);
         }
         self.norm1 = norm1;
-        let (m, t, stride) = (self.active.len(), self.tail.len(), self.stride());
-        for (c, col) in self.a_cols[..stride * m]
-            .chunks_exact_mut(stride)
-            .enumerate()
-        {
-            for r in 0..m {
-                col[r] = self.a[r * m + c];
-            }
-            for r in 0..t {
-                col[m + r] = self.a_tail[r * m + c];
-            }
-            col[m + t..].fill(0.0);
-        }
+        let (t, stride) = (self.tail.len(), self.stride());
+        pack_columns(m, t, stride, &self.a, &self.a_tail, &mut self.a_cols);
         a_full.iter().all(|v| v.is_finite())
     }
 
@@ -216,16 +219,7 @@ impl PhiBlock {
         }
         let stride = self.stride();
         for k in 0..3 {
-            let (core, tail, cols) = (&out.p[k], &out.tail[k], &mut out.cols[k]);
-            for (c, col) in cols[..stride * m].chunks_exact_mut(stride).enumerate() {
-                for r in 0..m {
-                    col[r] = core[r * m + c];
-                }
-                for r in 0..t {
-                    col[m + r] = tail[r * m + c];
-                }
-                col[m + t..].fill(0.0);
-            }
+            pack_columns(m, t, stride, &out.p[k], &out.tail[k], &mut out.cols[k]);
         }
     }
 
