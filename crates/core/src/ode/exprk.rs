@@ -77,11 +77,12 @@ const FRACTION_SNAP: f64 = 1e-10;
 /// combinations for h/2, 3h/4 and h ([`StepSets`]). `Stats::rhs_evals` counts
 /// `nonlinear` calls. Controller: safety 0.9, ratio in [0.2, 5], exponent 1/4.
 /// An `interpolate` at ¼, ½ or ¾ of a step (the event locator's and the tracker's points)
-/// uses the step's sets (3 products, 2 at ½, once per step: the value is kept); elsewhere (root finding, the tracker's dip search, the locator's
-/// refinement) it advances the solution at the nearest quarter of the step by the Taylor
-/// series on vectors ([`PhiBlock::advance`], a few dozen matrix–vector products), and only
-/// when that series declines (‖δA‖₁ > 4 with δ up to h/8) computes the φ-functions at θh
-/// (about 40 small matrix products).
+/// uses the step's sets (3 products, 2 at ½, once per step: the value is kept); elsewhere
+/// (root finding, the tracker's dip search, the locator's refinement) it advances the
+/// solution at the nearest quarter of the step by the Taylor series on vectors
+/// ([`PhiBlock::advance`], a few dozen matrix–vector products), and only when that series
+/// declines (‖δA‖₁ > 4 with δ up to h/8) computes the φ-functions at θh (about 40 small
+/// matrix products).
 pub type ExpRk43 = Adaptive<ExpRk43Scheme>;
 
 /// The stages, error estimate and dense output of [`ExpRk43`].
