@@ -112,9 +112,9 @@ pub struct ExpRk43Scheme {
     /// y + ψ₁(h/2) F and y + ψ₁(h) F of the current attempt.
     y_half: Vec<f64>,
     y_full: Vec<f64>,
-    /// Stage vectors, combinations and the error estimate.
+    /// Stage vectors, the weights of ψ₂ and ψ₃ in a combination, and the error estimate.
     u: Vec<f64>,
-    w: [Vec<f64>; 3],
+    w: [Vec<f64>; 2],
     err: Vec<f64>,
     /// Dense output: y_prev, F, the ψ₂ and ψ₃ vectors, the step size; `dense_half` is
     /// y_prev + ψ₁(h/2) F, the start of the midpoint's sum.
@@ -267,7 +267,7 @@ impl SchemeInfo for ExpRk43Scheme {
             y_half: v(),
             y_full: v(),
             u: v(),
-            w: [v(), v(), v()],
+            w: [v(), v()],
             err: v(),
             dense: [v(), v(), v(), v()],
             dense_half: v(),
@@ -383,18 +383,18 @@ impl ExpRk43Scheme {
         self.u.copy_from_slice(&self.y_half);
         self.stage(sys, t, h, 1);
         for i in 0..n {
-            self.w[1][i] = 4.0 * self.nk[0][i] / h;
+            self.w[0][i] = 4.0 * self.nk[0][i] / h;
         }
         self.u.copy_from_slice(&self.y_half);
         self.block
-            .apply_add(&self.sets.half, [None, Some(&self.w[1]), None], &mut self.u);
+            .apply_add(&self.sets.half, [None, Some(&self.w[0]), None], &mut self.u);
         self.stage(sys, t, h, 2);
         for i in 0..n {
-            self.w[1][i] = (self.nk[0][i] + self.nk[1][i]) / h;
+            self.w[0][i] = (self.nk[0][i] + self.nk[1][i]) / h;
         }
         self.u.copy_from_slice(&self.y_full);
         self.block
-            .apply_add(&self.sets.full, [None, Some(&self.w[1]), None], &mut self.u);
+            .apply_add(&self.sets.full, [None, Some(&self.w[0]), None], &mut self.u);
         self.stage(sys, t, h, 3);
         self.stage5_state(h);
         self.stage(sys, t, h, 4);
@@ -404,26 +404,26 @@ impl ExpRk43Scheme {
     fn stage5_state(&mut self, h: f64) {
         let n = self.n;
         let h2 = h * h;
-        let [_, w1, w2] = &mut self.w;
+        let [w2, w3] = &mut self.w;
         for i in 0..n {
             let e = self.nk[0][i] + self.nk[1][i] - self.nk[2][i];
-            w1[i] = (2.0 * e + self.nk[2][i]) / h;
-            w2[i] = -4.0 * e / h2;
+            w2[i] = (2.0 * e + self.nk[2][i]) / h;
+            w3[i] = -4.0 * e / h2;
         }
         self.u.copy_from_slice(&self.y_half);
         self.block.apply_add(
             &self.sets.half,
-            [None, Some(&self.w[1]), Some(&self.w[2])],
+            [None, Some(&self.w[0]), Some(&self.w[1])],
             &mut self.u,
         );
         for i in 0..n {
             let e = self.nk[0][i] + self.nk[1][i] - self.nk[2][i];
-            self.w[1][i] = e / (4.0 * h);
-            self.w[2][i] = -e / h2;
+            self.w[0][i] = e / (4.0 * h);
+            self.w[1][i] = -e / h2;
         }
         self.block.apply_add(
             &self.sets.full,
-            [None, Some(&self.w[1]), Some(&self.w[2])],
+            [None, Some(&self.w[0]), Some(&self.w[1])],
             &mut self.u,
         );
     }
@@ -432,27 +432,27 @@ impl ExpRk43Scheme {
     fn solution(&mut self, y_new: &mut [f64], h: f64) {
         let n = self.n;
         let h2 = h * h;
-        let [_, w1, w2] = &mut self.w;
+        let [w2, w3] = &mut self.w;
         for i in 0..n {
             let (d4, d5) = (self.nk[2][i], self.nk[3][i]);
-            w1[i] = (4.0 * d5 - d4) / h;
-            w2[i] = (4.0 * d4 - 8.0 * d5) / h2;
+            w2[i] = (4.0 * d5 - d4) / h;
+            w3[i] = (4.0 * d4 - 8.0 * d5) / h2;
         }
         y_new.copy_from_slice(&self.y_full);
         self.block.apply_add(
             &self.sets.full,
-            [None, Some(&self.w[1]), Some(&self.w[2])],
+            [None, Some(&self.w[0]), Some(&self.w[1])],
             y_new,
         );
         for i in 0..n {
             let wv = 2.0 * self.nk[3][i] - self.nk[0][i] - self.nk[1][i];
-            self.w[1][i] = 2.0 * wv / h;
-            self.w[2][i] = -4.0 * wv / h2;
+            self.w[0][i] = 2.0 * wv / h;
+            self.w[1][i] = -4.0 * wv / h2;
         }
         self.err.fill(0.0);
         self.block.apply_add(
             &self.sets.full,
-            [None, Some(&self.w[1]), Some(&self.w[2])],
+            [None, Some(&self.w[0]), Some(&self.w[1])],
             &mut self.err,
         );
     }
