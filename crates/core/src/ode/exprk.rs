@@ -42,7 +42,7 @@
 use super::adaptive::{
     add_matvec, all_finite, checked_error_norm, Adaptive, ControlParams, RkScheme, SchemeInfo, Step,
 };
-use super::kernels::packed_matvec;
+use super::kernels::{pack_submatrix, packed_matvec};
 use super::phi::{PhiBlock, PhiSet};
 use super::{SplitSystem, Stats};
 use std::cell::RefCell;
@@ -156,15 +156,9 @@ impl Shift {
 
     /// Packs the columns `cols` of the n×n row-major `da`.
     fn set(&mut self, da: &[f64], cols: &[usize]) {
-        let n = self.n;
         self.cols.clear();
         self.cols.extend_from_slice(cols);
-        for (col, &j) in self.packed.chunks_exact_mut(self.stride).zip(cols) {
-            for (i, v) in col[..n].iter_mut().enumerate() {
-                *v = da[i * n + j];
-            }
-            col[n..].fill(0.0);
-        }
+        pack_submatrix(self.n, da, 0..self.n, cols, self.stride, &mut self.packed);
     }
 
     /// out −= da · y (each row's sum over the columns in order).

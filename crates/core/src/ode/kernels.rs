@@ -59,6 +59,29 @@ fn mul_rows_n<const M: usize>(rows: usize, a: &[f64], b: &[f64], c: &mut [f64]) 
     }
 }
 
+/// Packs entries of the n-column row-major `src` for [`packed_matvec`]: column j of `dst`
+/// holds src[r, cols[j]] for the rows r of `rows` in their order, then zeros up to `stride`.
+pub(crate) fn pack_submatrix(
+    n: usize,
+    src: &[f64],
+    rows: impl Iterator<Item = usize> + Clone,
+    cols: &[usize],
+    stride: usize,
+    dst: &mut [f64],
+) {
+    for (col, &c) in dst[..stride * cols.len()]
+        .chunks_exact_mut(stride)
+        .zip(cols)
+    {
+        let mut filled = 0;
+        for (v, r) in col.iter_mut().zip(rows.clone()) {
+            *v = src[r * n + c];
+            filled += 1;
+        }
+        col[filled..].fill(0.0);
+    }
+}
+
 /// acc[..stride] = Σⱼ cols[j] · w[index[j]] for a column-major matrix whose columns hold
 /// `stride` rows, each row summed in column order from −0 (as `Iterator::sum` does). Strides
 /// that are multiples of 4 up to 24 keep the sums in registers ([`column_sums`]).
@@ -148,6 +171,16 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn packing_takes_the_chosen_rows_of_the_chosen_columns_and_pads_with_zeros() {
+        // src[r, c] = 10 r + c, so every packed entry names where it came from.
+        let n = 5;
+        let src: Vec<f64> = (0..n * n).map(|k| (10 * (k / n) + k % n) as f64).collect();
+        let mut dst = vec![f64::NAN; 8];
+        pack_submatrix(n, &src, [3, 0, 4].into_iter(), &[1, 2], 4, &mut dst);
+        assert_eq!(dst, [31.0, 1.0, 41.0, 0.0, 32.0, 2.0, 42.0, 0.0]);
     }
 
     #[test]

@@ -18,7 +18,7 @@
 // Index loops mirror the matrix formulas.
 #![allow(clippy::needless_range_loop)]
 
-use super::kernels::{matmul, mul_rows, packed_matvec};
+use super::kernels::{matmul, mul_rows, pack_submatrix, packed_matvec};
 
 /// Taylor terms of φ₄ at the scaled argument (‖X‖₁ ≤ 1/2): the first omitted term is below
 /// 0.5¹² / 16! ≈ 10⁻¹⁷.
@@ -64,8 +64,7 @@ pub struct PhiBlock {
     a: Vec<f64>,
     /// A on the tail rows and core columns (t×m row-major).
     a_tail: Vec<f64>,
-    /// A on the core columns, core rows then tail rows, packed by [`pack_columns`] (for
-    /// [`Self::mul_a`]).
+    /// A on the core columns, core rows then tail rows, packed for [`Self::mul_a`].
     a_cols: Vec<f64>,
     /// ‖A‖₁ of the core block.
     norm1: f64,
@@ -174,8 +173,15 @@ impl PhiBlock {
             norm1 = norm1.max(col);
         }
         self.norm1 = norm1;
-        let (t, stride) = (self.tail.len(), self.stride());
-        pack_columns(m, t, stride, &self.a, &self.a_tail, &mut self.a_cols);
+        let rows = self.active.iter().chain(&self.tail).copied();
+        pack_submatrix(
+            n,
+            a_full,
+            rows,
+            &self.active,
+            self.stride(),
+            &mut self.a_cols,
+        );
         a_full.iter().all(|v| v.is_finite())
     }
 

@@ -5,7 +5,7 @@
 //! stage there.
 
 use crate::model::{Latches, Model, Outputs};
-use crate::ode::kernels::packed_matvec;
+use crate::ode::kernels::{pack_submatrix, packed_matvec};
 use crate::ode::{OdeSystem, SplitSystem};
 use crate::state::StateLayout;
 
@@ -70,11 +70,8 @@ impl<'a> ScaledSystem<'a> {
         let lin_cols: Vec<usize> = sl.modal_coords().chain(sl.modal_rates()).collect();
         let lin_stride = lin_rows.len().next_multiple_of(4);
         let mut lin_packed = vec![0.0; lin_stride * lin_cols.len()];
-        for (col, &c) in lin_packed.chunks_exact_mut(lin_stride).zip(&lin_cols) {
-            for (v, &r) in col.iter_mut().zip(&lin_rows) {
-                *v = a_lin[r * n + c];
-            }
-        }
+        let rows = lin_rows.iter().copied();
+        pack_submatrix(n, &a_lin, rows, &lin_cols, lin_stride, &mut lin_packed);
         ScaledSystem {
             model,
             latches: Latches::default(),
