@@ -692,6 +692,10 @@ impl<S: OdeSystem + ?Sized> Stepper<S> for Adams {
     fn stats(&self) -> Stats {
         self.stats
     }
+
+    fn set_max_step(&mut self, h_max: f64) {
+        self.opts.h_max = h_max;
+    }
 }
 
 #[cfg(test)]

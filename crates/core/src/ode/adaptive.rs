@@ -328,6 +328,10 @@ impl<S: OdeSystem + ?Sized, M: RkScheme<S>> Stepper<S> for Adaptive<M> {
     fn stats(&self) -> Stats {
         self.stats
     }
+
+    fn set_max_step(&mut self, h_max: f64) {
+        self.opts.h_max = h_max;
+    }
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -212,6 +212,10 @@ pub trait Stepper<S: OdeSystem + ?Sized> {
     fn interpolate(&self, t: f64, out: &mut [f64]);
     /// Cumulative since construction (not reset by reset()), so a driver can sum work across restarts.
     fn stats(&self) -> Stats;
+    /// Replaces [`StepperOptions::h_max`] (s) for the steps from here on, the first step
+    /// estimate of the next `reset` included: a driver whose restarts change the time scale
+    /// the steps must resolve sets it before each `reset`.
+    fn set_max_step(&mut self, h_max: f64);
 }
 
 /// Choice of integration method (for configuration files).
@@ -305,6 +309,9 @@ impl<S: SplitSystem + ?Sized> Stepper<S> for AnyStepper {
     fn stats(&self) -> Stats {
         any_dispatch!(self, s => <_ as Stepper<S>>::stats(s))
     }
+    fn set_max_step(&mut self, h_max: f64) {
+        any_dispatch!(self, s => <_ as Stepper<S>>::set_max_step(s, h_max))
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -363,6 +370,55 @@ mod tests {
         }
         fn nonlinear(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
             self.rhs(t, y, out);
+        }
+    }
+
+    #[test]
+    fn every_method_keeps_to_a_largest_step_set_before_a_reset() {
+        // At rtol 1e-3 on the oscillator the methods step about 0.3–2 (ExpRk43 treats it
+        // exactly and would take one step to t = 20). A limit of 0.1 set before the reset must
+        // bound every step after it, the first step estimate included; lifting it again must
+        // let the steps grow past it.
+        let methods = [
+            Method::Dopri5,
+            Method::Dop853,
+            Method::Ark436,
+            Method::ExpRk43,
+            Method::Adams,
+        ];
+        for m in methods {
+            let mut sys = SplitOscillator::new(1.0, 0.5);
+            let mut st = AnyStepper::new(m, 2, StepperOptions::with_tol(1e-3, 1e-6));
+            let y0 = sys.y0();
+            Stepper::<SplitOscillator>::set_max_step(&mut st, 0.1);
+            st.reset(&mut sys, 0.0, &y0);
+            let mut longest: f64 = 0.0;
+            while Stepper::<SplitOscillator>::t(&st) < 5.0 {
+                st.step(&mut sys, 5.0).unwrap();
+                let h =
+                    Stepper::<SplitOscillator>::t(&st) - Stepper::<SplitOscillator>::t_prev(&st);
+                longest = longest.max(h);
+            }
+            // (t − t_prev rounds: 1e-12 of slack.)
+            assert!(longest <= 0.1 + 1e-12, "{m:?}: a step of {longest}");
+            assert!(
+                longest > 0.05,
+                "{m:?}: the limit was not reached ({longest})"
+            );
+            Stepper::<SplitOscillator>::set_max_step(&mut st, f64::INFINITY);
+            let y = Stepper::<SplitOscillator>::y(&st).to_vec();
+            st.reset(&mut sys, 5.0, &y);
+            let mut longest: f64 = 0.0;
+            while Stepper::<SplitOscillator>::t(&st) < 20.0 {
+                st.step(&mut sys, 20.0).unwrap();
+                let h =
+                    Stepper::<SplitOscillator>::t(&st) - Stepper::<SplitOscillator>::t_prev(&st);
+                longest = longest.max(h);
+            }
+            assert!(
+                longest > 0.2,
+                "{m:?}: the lifted limit still binds ({longest})"
+            );
         }
     }
 
