@@ -715,3 +715,34 @@ fn slack_inside_a_long_step_is_found_as_by_the_default() {
         assert!((t - t_ref).abs() < 0.1, "slack at {t} s vs {t_ref} s");
     }
 }
+
+/// Robustness case 113 (its Sobol' point; a stiff tether, E = 1.49e11 Pa, whose faster mode
+/// has an 18 s period): the brake holds the reel seven times in the first 1,400 s. Its load
+/// rings with the modes the drum stop excited, and in the third hold it falls from +900 N
+/// through zero to −230 N and back within 25 s. Before the steps were capped while the brake
+/// holds (docs/model.md §4), exprk43 at rtol 1e-4 took one 90 s step over that swing (its
+/// probes at 747, 792 and 838 s all showed a positive load), held the reel 70 s too long,
+/// saw six holds and ended with a total impulse 1.9e-3 off the default's.
+#[test]
+fn every_brake_hold_is_seen_by_a_method_the_modes_do_not_limit() {
+    let p = robustness_point([
+        0.000127,
+        4.418351522053126,
+        0.20523817136418077,
+        0.33021552849095315,
+        91588439588.66783,
+        149489425842.18457,
+    ]);
+    let (reference, _) = run_summary(&p, None);
+    assert_eq!(reference.outcome, Outcome::Completed);
+    assert_eq!(reference.tether_end_count, 7);
+    let mut long = p.clone();
+    long.solver.method = Method::ExpRk43;
+    long.solver.rtol = 1e-4;
+    long.solver.atol = 1e-6;
+    let (s, _) = run_summary(&long, None);
+    assert_eq!(s.outcome, Outcome::Completed);
+    assert_eq!(s.tether_end_count, reference.tether_end_count);
+    let rel = (s.total_impulse_n_s / reference.total_impulse_n_s - 1.0).abs();
+    assert!(rel < 1e-4, "total impulse {rel:.1e} off the default's");
+}

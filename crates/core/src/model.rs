@@ -559,6 +559,13 @@ impl Model {
         self.g.iter().map(|gi| gi * c).collect()
     }
 
+    /// Period of the fastest longitudinal mode with the drum locked, 2π/max ω_i [s]: the
+    /// shortest time scale of the tensions and the brake's load while the brake holds.
+    pub fn fastest_mode_period_s(&self) -> f64 {
+        let fastest = self.modal_frequencies().into_iter().fold(0.0, f64::max);
+        std::f64::consts::TAU / fastest
+    }
+
     /// For each acceleration row (u̇₁, then q̈_k) the coefficients that map the generalized
     /// forces on the modal coordinates to it: row k of M⁻¹ restricted to the modal columns
     /// (drum locked: u̇₁ ≡ 0 and the modal block's own inverse).

@@ -138,8 +138,32 @@ impl<'m> Driver<'m> {
                 return Some((o, 0.0));
             }
         }
-        self.stepper.reset(&mut self.sys, self.t, &self.yi);
+        self.restart_stepper();
         None
+    }
+
+    /// Restarts the integrator at the current point, its largest step set for the latches
+    /// now on ([`Self::max_step_s`]).
+    fn restart_stepper(&mut self) {
+        let h_max = self.max_step_s();
+        Stepper::<ScaledSystem>::set_max_step(&mut self.stepper, h_max);
+        self.stepper.reset(&mut self.sys, self.t, &self.yi);
+    }
+
+    /// `solver.max_step_s`, and while the brake holds at most one period of the fastest
+    /// mode ([`Model::fastest_mode_period_s`]). **[Choice]** (docs/model.md §4, *Steps while
+    /// the brake holds*): the drum stop rings the modes, and the hold ends when the brake's
+    /// load, which carries them at an amplitude as large as its mean, falls through −1 N;
+    /// the event locator sees that load at the step's start, midpoint and end only, so a
+    /// method whose steps the modes do not limit (exprk43: 90 s steps against an 18 s mode)
+    /// would step over the release.
+    fn max_step_s(&self) -> f64 {
+        let limit = self.model.params.solver.max_step_s;
+        if self.sys.latches.brake {
+            limit.min(self.model.fastest_mode_period_s())
+        } else {
+            limit
+        }
     }
 
     /// Latches every thruster whose threshold is already passed at the current point, again
@@ -314,7 +338,7 @@ impl<'m> Driver<'m> {
         if let Some(end) = self.already_met() {
             return Some(end);
         }
-        self.stepper.reset(&mut self.sys, self.t, &self.yi);
+        self.restart_stepper();
         None
     }
 
