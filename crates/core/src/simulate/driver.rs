@@ -150,17 +150,18 @@ impl<'m> Driver<'m> {
         self.stepper.reset(&mut self.sys, self.t, &self.yi);
     }
 
-    /// `solver.max_step_s`, and while the brake holds at most one period of the fastest
+    /// `solver.max_step_s`, and while the brake holds at most half a period of the fastest
     /// mode ([`Model::fastest_mode_period_s`]). **[Choice]** (docs/model.md §4, *Steps while
     /// the brake holds*): the drum stop rings the modes, and the hold ends when the brake's
     /// load, which carries them at an amplitude as large as its mean, falls through −1 N;
-    /// the event locator sees that load at the step's start, midpoint and end only, so a
-    /// method whose steps the modes do not limit (exprk43: 90 s steps against an 18 s mode)
-    /// would step over the release.
+    /// the event locator sees that load at the step's start, midpoint and end, so with the
+    /// probes a quarter period apart each half-swing of the load is sampled twice. A method
+    /// whose steps the modes do not limit (exprk43: 90 s steps against an 18 s mode) would
+    /// otherwise step over the release.
     fn max_step_s(&self) -> f64 {
         let limit = self.model.params.solver.max_step_s;
         if self.sys.latches.brake {
-            limit.min(self.model.fastest_mode_period_s())
+            limit.min(0.5 * self.model.fastest_mode_period_s())
         } else {
             limit
         }
