@@ -373,32 +373,45 @@ mod tests {
         }
     }
 
+    /// Every method, the adaptive Runge–Kutta schemes and Adams.
+    const ALL_METHODS: [Method; 5] = [
+        Method::Dopri5,
+        Method::Dop853,
+        Method::Ark436,
+        Method::ExpRk43,
+        Method::Adams,
+    ];
+
+    /// Resets `st` at (`t0`, `y0`) and steps to `t1`; returns the state there and the longest
+    /// step taken.
+    fn longest_step(
+        st: &mut AnyStepper,
+        sys: &mut SplitOscillator,
+        (t0, y0): (f64, &[f64]),
+        t1: f64,
+    ) -> (Vec<f64>, f64) {
+        st.reset(sys, t0, y0);
+        let mut longest: f64 = 0.0;
+        while Stepper::<SplitOscillator>::t(st) < t1 {
+            st.step(sys, t1).unwrap();
+            let h = Stepper::<SplitOscillator>::t(st) - Stepper::<SplitOscillator>::t_prev(st);
+            longest = longest.max(h);
+        }
+        (Stepper::<SplitOscillator>::y(st).to_vec(), longest)
+    }
+
     #[test]
     fn every_method_keeps_to_a_largest_step_set_before_a_reset() {
         // At rtol 1e-3 on the oscillator the methods step about 0.3–2 (ExpRk43 treats it
         // exactly and would take one step to t = 20). A limit of 0.1 set before the reset must
         // bound every step after it, the first step estimate included; lifting it again must
         // let the steps grow past it.
-        let methods = [
-            Method::Dopri5,
-            Method::Dop853,
-            Method::Ark436,
-            Method::ExpRk43,
-            Method::Adams,
-        ];
-        for m in methods {
+        for m in ALL_METHODS {
             let mut sys = SplitOscillator::new(1.0, 0.5);
             let mut st = AnyStepper::new(m, 2, StepperOptions::with_tol(1e-3, 1e-6));
             let y0 = sys.y0();
             Stepper::<SplitOscillator>::set_max_step(&mut st, 0.1);
-            st.reset(&mut sys, 0.0, &y0);
-            let mut longest: f64 = 0.0;
-            while Stepper::<SplitOscillator>::t(&st) < 5.0 {
-                st.step(&mut sys, 5.0).unwrap();
-                let h =
-                    Stepper::<SplitOscillator>::t(&st) - Stepper::<SplitOscillator>::t_prev(&st);
-                longest = longest.max(h);
-            }
+            let (y, longest) = longest_step(&mut st, &mut sys, (0.0, &y0), 5.0);
             // (t − t_prev rounds: 1e-12 of slack.)
             assert!(longest <= 0.1 + 1e-12, "{m:?}: a step of {longest}");
             assert!(
@@ -406,15 +419,7 @@ mod tests {
                 "{m:?}: the limit was not reached ({longest})"
             );
             Stepper::<SplitOscillator>::set_max_step(&mut st, f64::INFINITY);
-            let y = Stepper::<SplitOscillator>::y(&st).to_vec();
-            st.reset(&mut sys, 5.0, &y);
-            let mut longest: f64 = 0.0;
-            while Stepper::<SplitOscillator>::t(&st) < 20.0 {
-                st.step(&mut sys, 20.0).unwrap();
-                let h =
-                    Stepper::<SplitOscillator>::t(&st) - Stepper::<SplitOscillator>::t_prev(&st);
-                longest = longest.max(h);
-            }
+            let (_, longest) = longest_step(&mut st, &mut sys, (5.0, &y), 20.0);
             assert!(
                 longest > 0.2,
                 "{m:?}: the lifted limit still binds ({longest})"
@@ -428,14 +433,7 @@ mod tests {
         // makes it 1e-6. Each method (error norm, first step, Adams' order estimates) must
         // read it: more steps and a smaller error at t = 20 (a method that ignored it would
         // take the same steps).
-        let methods = [
-            Method::Dopri5,
-            Method::Dop853,
-            Method::Ark436,
-            Method::ExpRk43,
-            Method::Adams,
-        ];
-        for m in methods {
+        for m in ALL_METHODS {
             let run = |magnitude: Option<f64>| {
                 let mut sys = Offset {
                     osc: SplitOscillator::new(1.0, 0.5),
