@@ -475,8 +475,14 @@ impl Model {
     /// −R **a₃** + y(L) **b₃** from the Earth's centre and **a₃**·**b₃** = cos α cos β, so
     /// |**R**ₛ| = √(R² − 2R y(L) cos α cos β + y(L)²); minus the (spherical) Earth radius.
     pub fn satellite_altitude_m(&self, y: &[f64]) -> f64 {
+        self.satellite_altitude_at_distance_m(y, self.satellite_distance_m(y))
+    }
+
+    /// [`Model::satellite_altitude_m`] for a caller that has y(L) = `distance_m` already
+    /// ([`Model::satellite_distance_m`] of the same `y`).
+    pub(crate) fn satellite_altitude_at_distance_m(&self, y: &[f64], distance_m: f64) -> f64 {
         let c = y[self.i_alpha()].cos() * y[self.i_beta()].cos();
-        self.altitude_at(self.satellite_distance_m(y), c)
+        self.altitude_at(distance_m, c)
     }
 
     /// A lower bound of the altitude [`Model::satellite_altitude_m`] computes, that needs no
@@ -555,14 +561,20 @@ impl Model {
     /// Undamped natural frequencies of the longitudinal modes with the drum locked [rad/s]:
     /// ω_i = (γ_i/L)·√(EA/ρ).
     pub fn modal_frequencies(&self) -> Vec<f64> {
-        let c = (self.ea / self.params.tether.linear_density_kg_per_m).sqrt();
+        let c = self.wave_speed_m_per_s();
         self.g.iter().map(|gi| gi * c).collect()
+    }
+
+    /// Speed of longitudinal waves along the tether, √(EA/ρ) [m/s].
+    fn wave_speed_m_per_s(&self) -> f64 {
+        (self.ea / self.params.tether.linear_density_kg_per_m).sqrt()
     }
 
     /// Period of the fastest longitudinal mode with the drum locked, 2π/max ω_i [s]: the
     /// shortest time scale of the tensions and the brake's load while the brake holds.
     pub fn fastest_mode_period_s(&self) -> f64 {
-        let fastest = self.modal_frequencies().into_iter().fold(0.0, f64::max);
+        let c = self.wave_speed_m_per_s();
+        let fastest = self.g.iter().fold(0.0, |w: f64, gi| w.max(gi * c));
         std::f64::consts::TAU / fastest
     }
 

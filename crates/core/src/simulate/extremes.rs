@@ -52,11 +52,11 @@ impl Extremes {
         // A point whose altitude cannot be below the lowest so far whatever its angles leaves
         // the minimum as it is: its two cosines are not needed (most points of a retrieval,
         // whose lowest altitude is at full deployment).
-        let floor = model.satellite_altitude_floor_m(model.satellite_distance_m(y));
-        if floor > self.min_satellite_altitude_m {
+        let d = model.satellite_distance_m(y);
+        if model.satellite_altitude_floor_m(d) > self.min_satellite_altitude_m {
             return;
         }
-        let h = model.satellite_altitude_m(y);
+        let h = model.satellite_altitude_at_distance_m(y, d);
         if h.is_finite() {
             self.min_satellite_altitude_m = self.min_satellite_altitude_m.min(h);
         }
