@@ -118,8 +118,13 @@ fn create(layout: &Layout, p: u64) -> Result<bool> {
         Err(e) => return Err(e).with_context(|| format!("{}: cannot create", path.display())),
     };
     let text = serde_json::to_string(&lease)? + "\n";
-    f.write_all(text.as_bytes())
-        .with_context(|| format!("{}: cannot write", path.display()))?;
+    if let Err(e) = f.write_all(text.as_bytes()) {
+        // A lease without its text looks live to every worker until its heartbeat times out:
+        // the file is ours (created exclusively an instant ago), so it goes.
+        drop(f);
+        let _ = std::fs::remove_file(&path);
+        return Err(e).with_context(|| format!("{}: cannot write", path.display()));
+    }
     Ok(true)
 }
 
@@ -224,5 +229,38 @@ mod tests {
         assert!(matches!(state(&layout, 3), State::Free));
         let left: Vec<_> = std::fs::read_dir(layout.tmp()).unwrap().collect();
         assert!(left.is_empty(), "{left:?}");
+    }
+
+    #[test]
+    fn a_claim_on_a_full_disk_fails_and_leaves_no_lease() {
+        let t = tempfile::tempdir().unwrap();
+        let disk = t.path().join("disk");
+        std::fs::create_dir(&disk).unwrap();
+        // A one-page file system (needs root; skipped elsewhere).
+        let mounted = std::process::Command::new("mount")
+            .args(["-t", "tmpfs", "-o", "size=4k", "tmpfs"])
+            .arg(&disk)
+            .stderr(std::process::Stdio::null())
+            .status()
+            .is_ok_and(|st| st.success());
+        if !mounted {
+            eprintln!("skipped: cannot mount a small tmpfs (not root)");
+            return;
+        }
+        let layout = Layout::new(&disk);
+        let made = layout.create_subdirs();
+        // Fill the page: the lease's inode can still be created, its text cannot be written.
+        let filled = std::fs::write(disk.join("filler"), vec![0_u8; 4096]);
+        let claimed = claim(&layout, 2).map_err(|e| format!("{e:#}"));
+        let (path, lease_left) = (layout.lease(2), layout.lease(2).exists());
+        let _ = std::process::Command::new("umount").arg(&disk).status();
+        made.unwrap();
+        filled.unwrap();
+        let err = claimed.expect_err("a lease that cannot be written is not a claim");
+        assert!(err.contains(&format!("{}", path.display())), "{err}");
+        assert!(err.contains("No space left"), "{err}");
+        // An empty lease would look live to every worker (and make the manifest say
+        // `running`) until its heartbeat timed out.
+        assert!(!lease_left, "an empty lease was left behind");
     }
 }
