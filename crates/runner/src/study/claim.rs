@@ -16,7 +16,7 @@ use super::journal::{self, Recovered};
 use super::layout::Layout;
 use super::lease;
 use super::spec::Study;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use std::collections::BTreeSet;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
@@ -223,7 +223,9 @@ impl<'a> Claimer<'a> {
                 }
                 continue;
             }
-            if !lease::claim(self.layout, p)? {
+            let r = self.study.part_range(p);
+            let what = || format!("part {p} (case ids {}..{})", r.start, r.end);
+            if !lease::claim(self.layout, p).with_context(|| format!("{}: cannot claim", what()))? {
                 c.live_seen = true;
                 continue;
             }
@@ -232,8 +234,8 @@ impl<'a> Claimer<'a> {
                 continue;
             }
             let schema = super::dataset::cases_schema(self.study);
-            let recovered =
-                journal::recover(&self.layout.journal(p), self.study.part_range(p), &schema)?;
+            let recovered = journal::recover(&self.layout.journal(p), r.clone(), &schema)
+                .with_context(|| format!("{}: cannot recover its journal", what()))?;
             return Ok(Some(Claimed { part: p, recovered }));
         }
         Ok(None)
