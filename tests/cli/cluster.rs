@@ -566,12 +566,10 @@ cases_per_part = 1000
     assert!(!out.exists());
 }
 
-#[test]
-fn a_full_disk_names_the_part_and_leaves_a_true_manifest_and_no_temporaries() {
-    let t = tempfile::tempdir().unwrap();
-    let disk = t.path().join("disk");
+/// A 300 kB tmpfs mounted at `dir/disk` (needs root: None, with a note, elsewhere).
+fn small_disk(dir: &Path) -> Option<std::path::PathBuf> {
+    let disk = dir.join("disk");
     std::fs::create_dir(&disk).unwrap();
-    // A 300 kB file system (needs root; skipped elsewhere).
     let mounted = Command::new("mount")
         .args(["-t", "tmpfs", "-o", "size=300k", "tmpfs", s(&disk)])
         .stderr(Stdio::null())
@@ -579,8 +577,16 @@ fn a_full_disk_names_the_part_and_leaves_a_true_manifest_and_no_temporaries() {
         .is_ok_and(|st| st.success());
     if !mounted {
         eprintln!("skipped: cannot mount a small tmpfs (not root)");
-        return;
     }
+    mounted.then_some(disk)
+}
+
+#[test]
+fn a_full_disk_names_the_part_and_leaves_a_true_manifest_and_no_temporaries() {
+    let t = tempfile::tempdir().unwrap();
+    let Some(disk) = small_disk(t.path()) else {
+        return;
+    };
     let text = QUICK.replace("cases = 40", "cases = 400").replace(
         "first = 3\nsample_interval_s = 200",
         "first = 400\nsample_interval_s = 10",
@@ -618,4 +624,51 @@ fn a_full_disk_names_the_part_and_leaves_a_true_manifest_and_no_temporaries() {
         assert_eq!(m["status"], "interrupted", "{m}");
         assert_eq!(m["cases_on_disk"], v["cases_on_disk"], "{m}");
     }
+}
+
+#[test]
+fn a_disk_full_before_the_first_claim_names_that_part_and_leaves_no_lease() {
+    let t = tempfile::tempdir().unwrap();
+    let Some(disk) = small_disk(t.path()) else {
+        return;
+    };
+    let spec = write_spec(t.path(), "quick.toml", QUICK);
+    let out = disk.join("d");
+    let first = run(&[
+        "study",
+        "run",
+        s(&spec),
+        "--out",
+        s(&out),
+        "--shard",
+        "1/10",
+        "--quiet",
+    ]);
+    // Then fill the disk: the next lease's file can be created, its text cannot be written.
+    let filled = Command::new("dd")
+        .args(["if=/dev/zero", "bs=4k"])
+        .arg(format!("of={}", disk.join("filler").display()))
+        .stderr(Stdio::null())
+        .status();
+    let o = run(&["study", "run", s(&spec), "--out", s(&out), "--quiet"]);
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    let leases: Vec<_> = std::fs::read_dir(out.join("leases")).unwrap().collect();
+    let (_, v) = status(&out);
+    let _ = Command::new("umount").arg(s(&disk)).status();
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    assert!(filled.is_ok());
+    assert_eq!(o.status.code(), Some(1), "a runtime fault: {err}");
+    assert!(
+        err.contains("part 0 (case ids 0..4): cannot claim"),
+        "{err}"
+    );
+    assert!(err.contains("No space left"), "{err}");
+    // An empty lease would look live to every worker until its heartbeat timed out.
+    assert!(leases.is_empty(), "leases left: {leases:?}");
+    assert_eq!(v["in_progress"].as_array().map(Vec::len), Some(0), "{v}");
+    assert_eq!(v["cases_on_disk"], 4, "{v}");
 }
