@@ -81,7 +81,7 @@ impl Interval {
         } else {
             Err(ParamError {
                 key: key.into(),
-                value: v.to_string(),
+                value: short_text(v),
                 expected: format!("a finite number in {}", self.text()),
             })
         }
@@ -100,6 +100,12 @@ fn number_text(x: f64) -> String {
             return format!("-{name}");
         }
     }
+    short_text(x)
+}
+
+/// `x` as the shorter of its plain and its exponent notation (both read back to the same
+/// `f64`): an offending 1e300 is named as such, not as 301 digits.
+pub(crate) fn short_text(x: f64) -> String {
     let plain = x.to_string();
     let exp = format!("{x:e}");
     if exp.len() < plain.len() {
@@ -267,7 +273,7 @@ impl Value<'_> {
     /// The value as text (choices unquoted).
     pub fn text(&self) -> String {
         match self {
-            Value::Real(x) => x.to_string(),
+            Value::Real(x) => short_text(*x),
             Value::Int(i) => i.to_string(),
             Value::Flag(b) => b.to_string(),
             Value::Choice(s) => s.to_string(),
@@ -582,6 +588,25 @@ mod tests {
                 matches!(param(rule.key).map(|r| r.kind), Some(Kind::Real { .. })),
                 "rule on `{}`",
                 rule.key
+            );
+        }
+    }
+
+    #[test]
+    fn an_offending_value_is_named_in_its_shorter_notation() {
+        let range = Interval::open_closed(0.0, 1e6);
+        for (x, text) in [
+            (1e300, "1e300"),
+            (-5.0, "-5"),
+            (-2.5e-320, "-2.5e-320"),
+            (f64::NAN, "NaN"),
+        ] {
+            let e = range.check("initial.length_m", x).unwrap_err();
+            assert_eq!(e.value, text);
+            assert_eq!(
+                e.value.parse::<f64>().map(f64::to_bits),
+                Ok(x.to_bits()),
+                "{x}"
             );
         }
     }
