@@ -173,6 +173,10 @@ fn bad_input_exits_2_naming_the_key() {
         ),
         (&["simulate", "--trajectory", "x.txt"], ".parquet or .csv"),
         (
+            &["simulate", "--trajectory", "/no/such/dir/x.parquet"],
+            "--trajectory /no/such/dir/x.parquet: expected a file in an existing directory",
+        ),
+        (
             &["simulate", "--set", "tether.breaking_load_n=-100"],
             "tether.breaking_load_n",
         ),
@@ -198,6 +202,22 @@ fn bad_input_exits_2_naming_the_key() {
             .stderr(predicate::str::contains(*needle))
             .stderr(predicate::str::contains("panicked").not());
     }
+}
+
+#[test]
+fn a_trajectory_onto_a_directory_is_bad_input_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("run.parquet");
+    std::fs::create_dir(&target).unwrap();
+    tether()
+        .arg("simulate")
+        .arg("--trajectory")
+        .arg(&target)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("this is a directory"));
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(left.len(), 1, "{left:?}");
 }
 
 #[test]

@@ -73,6 +73,7 @@ fn rank_envelope_and_sensitivity_on_a_tiny_sweep() {
     envelope_bins_partition_the_rows(&out, tmp.path());
     sensitivity_covers_sampled_and_swept_inputs(&out, tmp.path());
     bad_expressions_exit_2(&out);
+    unwritable_figures_exit_2_before_any_work(&out, tmp.path());
 }
 
 fn rank_verdicts_and_baseline(out: &Path) {
@@ -254,6 +255,52 @@ fn bad_expressions_exit_2(out: &Path) {
         let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
+}
+
+/// A figure into a missing directory, onto a directory, or in a format not written is refused
+/// naming `--figure` (it used to fail after the analysis with the plotting backend's error).
+fn unwritable_figures_exit_2_before_any_work(out: &Path, tmp: &Path) {
+    let missing = tmp.join("no-such-dir").join("f.png");
+    let onto_dir = tmp.join("dir.png");
+    std::fs::create_dir(&onto_dir).unwrap();
+    let svg = tmp.join("f.svg");
+    let cases: [(&[&str], &Path, &str); 4] = [
+        (
+            &["rank", "--minimize", "total_impulse_n_s"],
+            &missing,
+            "an existing directory",
+        ),
+        (&["sensitivity"], &onto_dir, "this is a directory"),
+        (
+            &["envelope", "--x", "thrusters.inplane_threshold_rad"],
+            &missing,
+            "an existing directory",
+        ),
+        (
+            &["rank", "--minimize", "total_impulse_n_s"],
+            &svg,
+            "ending in .png",
+        ),
+    ];
+    for (args, figure, needle) in cases {
+        let o = tether()
+            .arg("study")
+            .arg(args[0])
+            .arg(out)
+            .args(&args[1..])
+            .arg("--figure")
+            .arg(figure)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("--figure") && err.contains(needle),
+            "{args:?}: {err}"
+        );
+        assert!(o.stdout.is_empty(), "{args:?}: printed before refusing");
+    }
+    assert!(!svg.exists() && !missing.parent().unwrap().exists());
 }
 
 #[test]

@@ -24,6 +24,34 @@ pub fn temp_beside(dest: &Path) -> PathBuf {
     dest.with_file_name(format!(".{stem}.tmp-{}-{n}{ext}", std::process::id()))
 }
 
+/// Refuses, before any work, a destination the user named with `flag` that cannot be written
+/// as asked: an extension other than `extensions`, a directory that does not exist, or a path
+/// that is itself a directory. Bad input ([`crate::InputError`], exit 2), instead of a failure
+/// after the run.
+pub fn check_destination(flag: &str, dest: &Path, extensions: &[&str]) -> Result<()> {
+    let bad =
+        |why: String| Err(crate::InputError(format!("{flag} {}: {why}", dest.display())).into());
+    let ext = dest.extension().and_then(|e| e.to_str());
+    if !extensions.iter().any(|x| Some(*x) == ext) {
+        let list: Vec<String> = extensions.iter().map(|x| format!(".{x}")).collect();
+        return bad(format!("expected a file ending in {}", list.join(" or ")));
+    }
+    let dir = dest
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if !dir.is_dir() {
+        return bad(format!(
+            "expected a file in an existing directory; {} is not one",
+            dir.display()
+        ));
+    }
+    if dest.is_dir() {
+        return bad("expected a file name; this is a directory".into());
+    }
+    Ok(())
+}
+
 /// Writes `bytes` to `dest` atomically.
 pub fn write_atomic(dest: &Path, bytes: &[u8]) -> Result<()> {
     write_atomic_with(dest, |tmp| write_bytes(tmp, bytes))

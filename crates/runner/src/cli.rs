@@ -147,16 +147,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         .into());
     }
     if let Some(path) = &a.trajectory {
-        match path.extension().and_then(|e| e.to_str()) {
-            Some("parquet") | Some("csv") => {}
-            _ => {
-                return Err(InputError(format!(
-                    "--trajectory {}: expected a file ending in .parquet or .csv",
-                    path.display()
-                ))
-                .into())
-            }
-        }
+        crate::atomic::check_destination("--trajectory", path, &["parquet", "csv"])?;
     }
     if !(a.wall_limit.is_finite() && a.wall_limit > 0.0) {
         return Err(InputError(format!(

@@ -312,6 +312,9 @@ fn design_note(design: &str, blocks: Option<&Blocks>) -> String {
 
 /// Runs `tether study envelope`.
 pub fn run(a: &EnvelopeArgs) -> Result<()> {
+    if let Some(p) = &a.figure {
+        crate::atomic::check_destination("--figure", p, &["png"])?;
+    }
     let f = Frame::load(&a.dir)?;
     let e = envelope(&f, a)?;
     if let Some(p) = &a.figure {

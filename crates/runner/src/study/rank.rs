@@ -162,6 +162,9 @@ struct Ctx<'a> {
 
 /// Runs `tether study rank`.
 pub fn run(a: &RankArgs) -> Result<()> {
+    if let Some(p) = &a.figure {
+        crate::atomic::check_destination("--figure", p, &["png"])?;
+    }
     let frame = Frame::load(&a.dir)?;
     let ranking = rank(&frame, a)?;
     if let Some(path) = &a.figure {

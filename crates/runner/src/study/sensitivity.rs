@@ -186,6 +186,9 @@ fn one_output(
 
 /// Runs `tether study sensitivity`.
 pub fn run(a: &SensitivityArgs) -> Result<()> {
+    if let Some(p) = &a.figure {
+        crate::atomic::check_destination("--figure", p, &["png"])?;
+    }
     let f = Frame::load(&a.dir)?;
     if f.study
         .as_ref()
