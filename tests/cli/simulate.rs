@@ -171,6 +171,21 @@ fn bad_input_exits_2_naming_the_key() {
             &["simulate", "--sample-interval=-1", "--trajectory", "x.csv"],
             "--sample-interval",
         ),
+        (
+            // A negative number after a space is the value, not an unknown flag.
+            &[
+                "simulate",
+                "--sample-interval",
+                "-1",
+                "--trajectory",
+                "x.csv",
+            ],
+            "--sample-interval -1: expected a positive number of seconds",
+        ),
+        (
+            &["simulate", "--wall-limit", "-5"],
+            "--wall-limit -5: expected a positive number of seconds",
+        ),
         (&["simulate", "--trajectory", "x.txt"], ".parquet or .csv"),
         (
             &["simulate", "--trajectory", "/no/such/dir/x.parquet"],

@@ -79,11 +79,21 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "FILE")]
     pub trajectory: Option<PathBuf>,
     /// Trajectory sample interval [s] (events are always recorded).
-    #[arg(long, value_name = "SECONDS", default_value_t = 60.0)]
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 60.0,
+        allow_negative_numbers = true
+    )]
     pub sample_interval: f64,
     /// Wall-clock limit of the run [s]; a run still going then ends as `timeout` (the step
     /// budget is `solver.max_steps`).
-    #[arg(long, value_name = "SECONDS", default_value_t = tether_core::DEFAULT_WALL_LIMIT_S)]
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = tether_core::DEFAULT_WALL_LIMIT_S,
+        allow_negative_numbers = true
+    )]
     pub wall_limit: f64,
 }
 
