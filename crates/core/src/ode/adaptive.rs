@@ -332,6 +332,10 @@ impl<S: OdeSystem + ?Sized, M: RkScheme<S>> Stepper<S> for Adaptive<M> {
     fn set_max_step(&mut self, h_max: f64) {
         self.opts.h_max = h_max;
     }
+
+    fn set_step_budget(&mut self, max_steps: u64) {
+        self.opts.max_steps = max_steps;
+    }
 }
 
 // ---------------------------------------------------------------------------------------------

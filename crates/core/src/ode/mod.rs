@@ -216,6 +216,9 @@ pub trait Stepper<S: OdeSystem + ?Sized> {
     /// estimate of the next `reset` included: a driver whose restarts change the time scale
     /// the steps must resolve sets it before each `reset`.
     fn set_max_step(&mut self, h_max: f64);
+    /// Replaces [`StepperOptions::max_steps`], the attempts allowed after the next `reset`: a
+    /// driver whose budget covers a whole run of restarts sets what is left of it before each.
+    fn set_step_budget(&mut self, max_steps: u64);
 }
 
 /// Choice of integration method (for configuration files).
@@ -311,6 +314,9 @@ impl<S: SplitSystem + ?Sized> Stepper<S> for AnyStepper {
     }
     fn set_max_step(&mut self, h_max: f64) {
         any_dispatch!(self, s => <_ as Stepper<S>>::set_max_step(s, h_max))
+    }
+    fn set_step_budget(&mut self, max_steps: u64) {
+        any_dispatch!(self, s => <_ as Stepper<S>>::set_step_budget(s, max_steps))
     }
 }
 

@@ -143,10 +143,16 @@ impl<'m> Driver<'m> {
     }
 
     /// Restarts the integrator at the current point, its largest step set for the latches
-    /// now on ([`Self::max_step_s`]).
+    /// now on ([`Self::max_step_s`]) and its step budget to what is left of the run's
+    /// `solver.max_steps` (the stepper counts attempts only since its last reset, and a run
+    /// may restart at every latch).
     fn restart_stepper(&mut self) {
         let h_max = self.max_step_s();
+        let stats = Stepper::<ScaledSystem>::stats(&self.stepper);
+        let used = stats.steps + stats.rejected;
+        let left = self.model.params.solver.max_steps.saturating_sub(used);
         Stepper::<ScaledSystem>::set_max_step(&mut self.stepper, h_max);
+        Stepper::<ScaledSystem>::set_step_budget(&mut self.stepper, left);
         self.stepper.reset(&mut self.sys, self.t, &self.yi);
     }
 
@@ -256,8 +262,9 @@ impl<'m> Driver<'m> {
     /// `failed` otherwise.
     fn failed(&mut self, e: OdeError) {
         match e {
-            OdeError::TooManySteps { t, max_steps } => self.out_of_budget(format!(
-                "step budget solver.max_steps = {max_steps} used up at t = {t} s"
+            OdeError::TooManySteps { t, .. } => self.out_of_budget(format!(
+                "step budget solver.max_steps = {} used up at t = {t} s",
+                self.model.params.solver.max_steps
             )),
             e => {
                 let msg = self.explain_failure(e.to_string(), self.t == 0.0);
@@ -543,6 +550,34 @@ mod tests {
         assert_eq!(s.error.as_deref(), Some("cancelled at t = 0 s"));
         assert_eq!((s.steps, s.end_time_s), (0, 0.0));
         assert_eq!(tr.expect("asked for").len(), 2);
+    }
+
+    /// `solver.max_steps` bounds the attempts of the whole run, not of one segment between
+    /// restarts: paper-thrust restarts at each thruster latch, and a budget one attempt short
+    /// of what the run takes ends it as `timeout`, while the exact count completes it.
+    #[test]
+    fn the_step_budget_covers_the_whole_run_across_restarts() {
+        let opts = RunOptions::default();
+        let mut p = Params::paper_thrust();
+        let (full, _) = simulate(&p, &opts).expect("valid preset");
+        assert_eq!(full.outcome, Outcome::Completed);
+        let attempts = full.steps + full.rejected_steps;
+        p.solver.max_steps = attempts;
+        let (exact, _) = simulate(&p, &opts).expect("valid");
+        assert_eq!(exact.outcome, Outcome::Completed);
+        assert_eq!(exact.steps + exact.rejected_steps, attempts);
+        p.solver.max_steps = attempts - 1;
+        let (short, _) = simulate(&p, &opts).expect("valid");
+        assert_eq!(short.outcome, Outcome::Timeout);
+        assert_eq!(short.steps + short.rejected_steps, attempts - 1);
+        let msg = short.error.expect("error text");
+        assert!(
+            msg.starts_with(&format!(
+                "step budget solver.max_steps = {} used up at t = ",
+                attempts - 1
+            )),
+            "{msg}"
+        );
     }
 
     /// A zero wall-clock budget is found used up at the first read of the clock, which comes
