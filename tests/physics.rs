@@ -746,3 +746,103 @@ fn every_brake_hold_is_seen_by_a_method_the_modes_do_not_limit() {
     let rel = (s.total_impulse_n_s / reference.total_impulse_n_s - 1.0).abs();
     assert!(rel < 1e-4, "total impulse {rel:.1e} off the default's");
 }
+
+/// Four cases of the embedded nightly study (`studies/nightly.toml`, seed 20240601; case ids
+/// 5088, 1244, 3243, 469), as (ε [1/s], density scale, α₀ [rad], β₀ [rad], damping [Pa·s],
+/// E [Pa]), read from its dataset. Each has an extreme or a latch between two probe points
+/// of exprk43 at rtol 10⁻⁵: the tension dip after the axial switch (5088: 1.56 N, reported
+/// 1.94 N before the dip search looked past a step's start; 1244: 1.67 N, reported 2.00 N),
+/// a load peak while the brake holds (3243: 432.0 N, reported 425.4 N) and |β| grazing the
+/// out-of-plane threshold by 2×10⁻⁵ rad for 10 s (469: the thruster fired 1,100 s late,
+/// +26 % impulse, before the locator probed the vertex of a grazing parabola).
+const NIGHTLY_EDGE_CASES: [(u32, [f64; 6]); 4] = [
+    (
+        5088,
+        [
+            1.2771316637865703e-4,
+            0.7023715115222271,
+            -0.046296665312398066,
+            0.1213814140370695,
+            70544813718.3819,
+            62528226919.49215,
+        ],
+    ),
+    (
+        1244,
+        [
+            1.373864227728916e-4,
+            1.998510016906681,
+            -0.07628677020730282,
+            0.11069326561247711,
+            78315289557.77313,
+            53181767260.735016,
+        ],
+    ),
+    (
+        3243,
+        [
+            1.315988849417696e-4,
+            1.5129327729689597,
+            -0.040317948824476854,
+            0.1441549961175517,
+            24392702296.400517,
+            57874111295.999916,
+        ],
+    ),
+    (
+        469,
+        [
+            1.3541401794007858e-4,
+            0.9918172846983075,
+            -0.08085147946448012,
+            0.10767879436877151,
+            91912021552.02798,
+            52098951064.23088,
+        ],
+    ),
+];
+
+#[test]
+fn extremes_and_latches_between_probes_match_a_tight_reference() {
+    // Reference: dop853 at rtol 1e-11, whose steps are short enough for every probe.
+    // Tolerances: 1e-4 relative, the accuracy the default is chosen for (docs/model.md §7).
+    for (id, [eps, density, alpha0, beta0, damping, modulus]) in NIGHTLY_EDGE_CASES {
+        let mut p = Params::paper_thrust();
+        p.control.retrieval_rate_per_s = eps;
+        p.environment.density_scale = density;
+        p.initial.alpha_rad = alpha0;
+        p.initial.beta_rad = beta0;
+        p.tether.damping_pa_s = damping;
+        p.tether.elastic_modulus_pa = modulus;
+        let with = |method, rtol: f64| {
+            let mut q = p.clone();
+            q.solver.method = method;
+            q.solver.rtol = rtol;
+            q.solver.atol = rtol / 100.0;
+            simulate(&q, &RunOptions::default()).expect("valid case").0
+        };
+        let reference = with(Method::Dop853, 1e-11);
+        let s = with(Method::ExpRk43, 1e-5);
+        let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+        let checks = [
+            ("min tension", s.min_tension_n, reference.min_tension_n),
+            ("max tension", s.max_tension_n, reference.max_tension_n),
+            (
+                "total impulse",
+                s.total_impulse_n_s,
+                reference.total_impulse_n_s,
+            ),
+            (
+                "out-of-plane first fire",
+                s.first_fire_outofplane_s.unwrap_or(f64::NAN),
+                reference.first_fire_outofplane_s.unwrap_or(f64::NAN),
+            ),
+        ];
+        for (what, got, want) in checks {
+            assert!(
+                rel(got, want) < 1e-4,
+                "case {id}: {what} {got} against {want}"
+            );
+        }
+    }
+}

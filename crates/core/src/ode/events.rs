@@ -72,6 +72,28 @@ impl Direction {
         };
         leaves_side && g0.abs().min(g1.abs()) < (g1 - g0).abs()
     }
+
+    /// Where a smooth function with values `g` at three consecutive probe times `t`, all on
+    /// the side it leaves when it crosses in this direction, may dip through zero and back
+    /// between the outer two: the vertex of the parabola through `|g|` when it lies between
+    /// them below zero. A grazing touch that no probe catches and across which no pair of
+    /// probes changes by more than its distance to zero (so [`Self::may_hide_crossing`]
+    /// says nothing) shows this way: |β| passing its thruster threshold by 2×10⁻⁵ rad for
+    /// 10 s, inside a 32 s step whose probes read 2.9×10⁻⁵, 3.4×10⁻⁵ and 4.6×10⁻⁴ rad.
+    pub fn may_graze(self, t: [f64; 3], g: [f64; 3]) -> Option<f64> {
+        let side = |a: f64| match self {
+            Direction::Rising => a < 0.0,
+            Direction::Falling | Direction::FallingOrLeavingZero => a > 0.0,
+            Direction::Either => a != 0.0,
+        };
+        let same_sign = g[0] * g[1] > 0.0 && g[1] * g[2] > 0.0;
+        if !(same_sign && side(g[1])) {
+            return None;
+        }
+        root::parabola_vertex(t, g.map(f64::abs))
+            .filter(|&(tv, gv)| gv < 0.0 && tv > t[0] && tv < t[2])
+            .map(|(tv, _)| tv)
+    }
 }
 
 /// Why [`solve_until`] returned.
@@ -569,7 +591,8 @@ fn quiet(d: Direction, [a, b, c]: [f64; 3]) -> bool {
     far || !(d.crossed(a, b)
         || d.crossed(b, c)
         || d.may_hide_crossing(a, b)
-        || d.may_hide_crossing(b, c))
+        || d.may_hide_crossing(b, c)
+        || d.may_graze([0.0, 0.5, 1.0], [a, b, c]).is_some())
 }
 
 /// The earliest refinement point of one event function with values `g` at the probe times
@@ -583,15 +606,28 @@ fn refinement_of(
     t_tol: f64,
 ) -> Option<f64> {
     let last = g.len() - 1;
+    let clear = |t: f64| pts.iter().all(|p| (p.0 - t).abs() > t_tol);
+    // A grazing touch between three consecutive points: its vertex.
+    let mut best: Option<f64> = None;
+    for j in 1..last {
+        let (t3, g3) = (
+            [pts[j - 1].0, pts[j].0, pts[j + 1].0],
+            [g[j - 1], g[j], g[j + 1]],
+        );
+        if let Some(t) = dir.may_graze(t3, g3).filter(|&t| clear(t)) {
+            if best.is_none_or(|b| t < b) {
+                best = Some(t);
+            }
+        }
+    }
     // Most functions change by less than their distance to zero everywhere: nothing to do.
     let mut hides = [false; 2 + MAX_ADDED];
     for j in 0..last {
         hides[j] = dir.may_hide_crossing(g[j], g[j + 1]);
     }
     if !hides[..last].contains(&true) {
-        return None;
+        return best;
     }
-    let mut best: Option<f64> = None;
     for i in 0..=last {
         let before = if i == 0 {
             approach
@@ -621,8 +657,7 @@ fn refinement_of(
         } else {
             0.5 * (pts[last - 1].0 + pts[last].0)
         };
-        let clear = pts.iter().all(|p| (p.0 - t).abs() > t_tol);
-        if clear && best.is_none_or(|b| t < b) {
+        if clear(t) && best.is_none_or(|b| t < b) {
             best = Some(t);
         }
     }
@@ -997,6 +1032,25 @@ mod tests {
                 .map(|d| d.may_hide_crossing(g0, g1));
             assert_eq!(got, want, "({g0}, {g1})");
         }
+    }
+
+    #[test]
+    fn may_graze_finds_the_vertex_of_a_dip_through_zero_between_three_points() {
+        use Direction::*;
+        // g = (t - 7)² - 4 touches -4 at t = 7 between probes at 0, 16, 32 that all read
+        // positive, and no pair changes by more than its distance to zero on the near side.
+        let g = |t: f64| (t - 7.0) * (t - 7.0) / 16.0 - 0.25;
+        let t = [0.0, 16.0, 32.0];
+        let v = Falling.may_graze(t, t.map(g)).expect("a grazing dip");
+        assert!((v - 7.0).abs() < 1e-12, "{v}");
+        assert_eq!(Either.may_graze(t, t.map(g)), Some(v));
+        assert_eq!(Rising.may_graze(t, t.map(g)), None, "the side it does not leave");
+        assert_eq!(Rising.may_graze(t, t.map(|t| -g(t))), Some(v));
+        // Staying clear of zero, a vertex outside the points, a sign change, a concave arc.
+        assert_eq!(Falling.may_graze(t, t.map(|t| g(t) + 0.3)), None);
+        assert_eq!(Falling.may_graze([10.0, 16.0, 32.0], [10.0, 16.0, 32.0].map(g)), None);
+        assert_eq!(Falling.may_graze(t, [1.0, -0.1, 2.0]), None);
+        assert_eq!(Falling.may_graze(t, [1.0, 2.0, 1.0]), None);
     }
 
     /// A free fall from 10⁶ m with Dop853 reset to take a first step of 10 s (accepted whole:

@@ -58,6 +58,35 @@ const DIP_SEARCH_WIDTH: f64 = 1e-3;
 /// narrowing by 1/φ (15 narrowings reach 1e-3).
 const DIP_SEARCH_POINTS: usize = 17;
 
+/// The tension extremes the dip search locates between probe points.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum TensionExtreme {
+    /// The lowest control tension (`Extremes::min_tension_n`).
+    LowestControl = 0,
+    /// The highest tension over both stations (`Extremes::max_tension_n`).
+    HighestStation = 1,
+}
+
+impl TensionExtreme {
+    const BOTH: [Self; 2] = [Self::LowestControl, Self::HighestStation];
+
+    /// What the search minimises [N]: the tension, negated for the highest.
+    fn objective(self, model: &Model, out: &Outputs) -> f64 {
+        match self {
+            Self::LowestControl => model.control_tension(out),
+            Self::HighestStation => -model.max_station_tension(out),
+        }
+    }
+
+    /// The objective of the extreme so far [N].
+    fn objective_of_extremes(self, ext: &Extremes) -> f64 {
+        match self {
+            Self::LowestControl => ext.min_tension_n,
+            Self::HighestStation => -ext.max_tension_n,
+        }
+    }
+}
+
 /// The run's event functions and per-step records.
 pub(super) struct Tracker<'m> {
     model: &'m Model,
@@ -69,12 +98,15 @@ pub(super) struct Tracker<'m> {
     pub(super) traj: Option<Trajectory>,
     /// Physical state of the last evaluation through [`EventHandler::values`].
     pub(super) yp: Vec<f64>,
-    /// Control tension at the start of the searched span [N].
-    tension_start: f64,
+    /// [`TensionExtreme::objective`] of each extreme at the start of the searched span [N].
+    start_objective: [f64; 2],
     /// Outputs at the midpoint of the searched span.
     out_mid: Outputs,
     /// Outputs and physical state at the step end.
     out_end: Outputs,
+    /// For each [`TensionExtreme`]: end of the last span its search saw [s], and the slope of
+    /// its objective there [N/s] (of the parabola through the span's three values).
+    last_span: [Option<(f64, f64)>; 2],
     /// The points of the last span's tension-dip search (time, outputs), tracked as extremes
     /// after the span's first event is known (capacity for the longest search: no
     /// allocation).
@@ -99,10 +131,11 @@ impl<'m> Tracker<'m> {
             ext: Extremes::default(),
             traj: opts.sample_interval_s.map(|_| Trajectory::new(model.nu)),
             yp: vec![0.0; n],
-            tension_start: f64::NAN,
+            start_objective: [f64::NAN; 2],
             out_mid: Outputs::default(),
             out_end: Outputs::default(),
-            dip_points: Vec::with_capacity(DIP_SEARCH_POINTS),
+            last_span: [None; 2],
+            dip_points: Vec::with_capacity(2 * DIP_SEARCH_POINTS),
             yp_end: vec![0.0; n],
             y_tmp: vec![0.0; n],
             dt_sample,
@@ -153,13 +186,12 @@ impl<'m> Tracker<'m> {
         }
     }
 
-    /// A new lowest tension inside the span `[a, b]` is located by golden-section search on
-    /// the dense output, to 10⁻³ of the span, so that a dip between the sample points is not
-    /// missed; its points wait in `dip_points` until the span's first event is known. The
-    /// trigger: the parabola through the tensions at the span's start, midpoint and end has
-    /// its vertex inside the span, below those three values and below every earlier point.
-    /// That is rare (a local minimum that is also the lowest so far), so it costs few
-    /// evaluations. Returns the time of the lowest point found.
+    /// The tension extremes inside the span `[a, b]`, each located by golden-section search on
+    /// the dense output ([`Self::search_turn`]) where a new one is plausible: first the lowest
+    /// control tension, then the highest station tension. Their points wait in `dip_points`
+    /// until the span's first event is known. Returns the time of the lowest tension found
+    /// (the slack and the axial switch may cross and recross there), else of the highest
+    /// (the breaking load may).
     fn search_tension_dip<St: Stepper<ScaledSystem<'m>> + ?Sized>(
         &mut self,
         sys: &mut ScaledSystem,
@@ -168,20 +200,80 @@ impl<'m> Tracker<'m> {
         b: f64,
     ) -> Option<f64> {
         self.dip_points.clear();
-        let ta = self.tension_start;
-        let tm = self.model.control_tension(&self.out_mid);
-        let tb = self.model.control_tension(&self.out_end);
-        // Not convex (or not finite): no interior minimum.
-        let (vertex, lowest) = root::parabola_vertex([a, 0.5 * (a + b), b], [ta, tm, tb])?;
-        let dip = vertex > a
-            && vertex < b
-            && lowest < ta.min(tm).min(tb)
-            && lowest < self.ext.min_tension_n;
-        dip.then(|| self.golden_section(sys, stepper, a, b, DIP_SEARCH_WIDTH * (b - a)))
+        let lowest = self.search_turn(sys, stepper, a, b, TensionExtreme::LowestControl);
+        let highest = self.search_turn(sys, stepper, a, b, TensionExtreme::HighestStation);
+        lowest.or(highest)
     }
 
-    /// Golden-section search for the lowest control tension on `[lo, hi]` to width `width`;
-    /// every point it evaluates goes to `dip_points`. Returns the time of the lowest point.
+    /// One extreme `which` inside the span `[a, b]`, to 10⁻³ of the span, so that a turn
+    /// between the sample points is not missed. Written for the lowest value (`f` below is
+    /// the tension, negated for the highest). Two triggers, both rare (a local extreme that
+    /// is also the most extreme so far), so the search costs few evaluations:
+    /// - the parabola through `f` at the span's start, midpoint and end has its vertex inside
+    ///   the span, below those three values and below every earlier point (searched on
+    ///   `[a, b]`);
+    /// - `f` is still falling at the span's start and its midpoint is higher, so it turns in
+    ///   `[a, mid]`, though the parabola of this span alone may put its vertex before `a`;
+    ///   searched on `[a, mid]` when the quadratic with the start's value and slope (from the
+    ///   previous span's parabola) through the midpoint has its vertex below every earlier
+    ///   point, or, where the slope is unknown (after a restart or a root), when the start
+    ///   itself is the lowest point so far. A method whose steps the modes do not limit
+    ///   (exprk43) steps over the ringing after the axial switch this way (a 13 s step from
+    ///   2.02 N through a 1.67 N dip 2 s in, to 9.6 N) and over the load peaks while the brake
+    ///   holds (docs/model.md §4).
+    ///
+    /// Returns the time of the lowest point found.
+    fn search_turn<St: Stepper<ScaledSystem<'m>> + ?Sized>(
+        &mut self,
+        sys: &mut ScaledSystem,
+        stepper: &St,
+        a: f64,
+        b: f64,
+        which: TensionExtreme,
+    ) -> Option<f64> {
+        let k = which as usize;
+        let f = |out: &Outputs| which.objective(self.model, out);
+        let (fa, fm, fb) = (self.start_objective[k], f(&self.out_mid), f(&self.out_end));
+        let best = which.objective_of_extremes(&self.ext);
+        let slope_at_start = match self.last_span[k] {
+            Some((t_end, slope)) if t_end == a => Some(slope),
+            _ => None,
+        };
+        self.last_span[k] = Some((b, (fa - 4.0 * fm + 3.0 * fb) / (b - a)));
+        let mid = 0.5 * (a + b);
+        // Not convex (or not finite): no interior vertex.
+        let vertex_inside =
+            root::parabola_vertex([a, mid, b], [fa, fm, fb]).is_some_and(|(vertex, lowest)| {
+                vertex > a && vertex < b && lowest < fa.min(fm).min(fb) && lowest < best
+            });
+        if vertex_inside {
+            return Some(self.golden_section(
+                sys,
+                stepper,
+                a,
+                b,
+                DIP_SEARCH_WIDTH * (b - a),
+                which,
+            ));
+        }
+        let turn_after_start = fm > fa
+            && match slope_at_start {
+                Some(slope) if slope < 0.0 => {
+                    // f(x) = fa + slope x + c x², through (mid, fm): c > 0.
+                    let half = mid - a;
+                    let c = (fm - fa - slope * half) / (half * half);
+                    fa - slope * slope / (4.0 * c) < best
+                }
+                Some(_) => false,
+                None => fa <= best,
+            };
+        turn_after_start
+            .then(|| self.golden_section(sys, stepper, a, mid, DIP_SEARCH_WIDTH * (b - a), which))
+    }
+
+    /// Golden-section search for the lowest objective of `which` on `[lo, hi]` to width
+    /// `width`, in at most [`DIP_SEARCH_POINTS`] evaluations; every point it evaluates goes
+    /// to `dip_points`. Returns the time of the lowest point.
     fn golden_section<St: Stepper<ScaledSystem<'m>> + ?Sized>(
         &mut self,
         sys: &mut ScaledSystem,
@@ -189,19 +281,22 @@ impl<'m> Tracker<'m> {
         mut lo: f64,
         mut hi: f64,
         width: f64,
+        which: TensionExtreme,
     ) -> f64 {
         const INV_PHI: f64 = 0.618_033_988_749_894_9;
         let mut x1 = hi - INV_PHI * (hi - lo);
         let mut x2 = lo + INV_PHI * (hi - lo);
-        let mut f1 = self.tension_at(sys, stepper, x1);
-        let mut f2 = self.tension_at(sys, stepper, x2);
+        let mut f1 = self.objective_at(sys, stepper, x1, which);
+        let mut f2 = self.objective_at(sys, stepper, x2, which);
+        let mut evaluated = 2;
         let mut best = if f1 < f2 { (x1, f1) } else { (x2, f2) };
-        while hi - lo > width && self.dip_points.len() < DIP_SEARCH_POINTS {
+        while hi - lo > width && evaluated < DIP_SEARCH_POINTS {
+            evaluated += 1;
             if f1 < f2 {
                 hi = x2;
                 (x2, f2) = (x1, f1);
                 x1 = hi - INV_PHI * (hi - lo);
-                f1 = self.tension_at(sys, stepper, x1);
+                f1 = self.objective_at(sys, stepper, x1, which);
                 if f1 < best.1 {
                     best = (x1, f1);
                 }
@@ -209,7 +304,7 @@ impl<'m> Tracker<'m> {
                 lo = x1;
                 (x1, f1) = (x2, f2);
                 x2 = lo + INV_PHI * (hi - lo);
-                f2 = self.tension_at(sys, stepper, x2);
+                f2 = self.objective_at(sys, stepper, x2, which);
                 if f2 < best.1 {
                     best = (x2, f2);
                 }
@@ -218,18 +313,19 @@ impl<'m> Tracker<'m> {
         best.0
     }
 
-    /// Control tension at time `ts` of the stepper's dense output; the point is kept in
-    /// `dip_points`.
-    fn tension_at<St: Stepper<ScaledSystem<'m>> + ?Sized>(
+    /// The objective of `which` at time `ts` of the stepper's dense output; the point is kept
+    /// in `dip_points`.
+    fn objective_at<St: Stepper<ScaledSystem<'m>> + ?Sized>(
         &mut self,
         sys: &mut ScaledSystem,
         stepper: &St,
         ts: f64,
+        which: TensionExtreme,
     ) -> f64 {
         stepper.interpolate(ts, &mut self.y_tmp);
         sys.eval_outputs(ts, &self.y_tmp);
         self.dip_points.push((ts, sys.out));
-        self.model.control_tension(&sys.out)
+        which.objective(self.model, &sys.out)
     }
 
     /// Trajectory samples up to `t_upto`.
@@ -272,7 +368,10 @@ impl<'m> EventHandler<ScaledSystem<'m>> for Tracker<'m> {
             g,
         );
         match at {
-            Probe::Start => self.tension_start = self.model.control_tension(&sys.out),
+            Probe::Start => {
+                self.start_objective =
+                    TensionExtreme::BOTH.map(|w| w.objective(self.model, &sys.out));
+            }
             Probe::StepMid => self.out_mid = sys.out,
             Probe::StepEnd => {
                 self.out_end = sys.out;
