@@ -1044,11 +1044,18 @@ mod tests {
         let v = Falling.may_graze(t, t.map(g)).expect("a grazing dip");
         assert!((v - 7.0).abs() < 1e-12, "{v}");
         assert_eq!(Either.may_graze(t, t.map(g)), Some(v));
-        assert_eq!(Rising.may_graze(t, t.map(g)), None, "the side it does not leave");
+        assert_eq!(
+            Rising.may_graze(t, t.map(g)),
+            None,
+            "the side it does not leave"
+        );
         assert_eq!(Rising.may_graze(t, t.map(|t| -g(t))), Some(v));
         // Staying clear of zero, a vertex outside the points, a sign change, a concave arc.
         assert_eq!(Falling.may_graze(t, t.map(|t| g(t) + 0.3)), None);
-        assert_eq!(Falling.may_graze([10.0, 16.0, 32.0], [10.0, 16.0, 32.0].map(g)), None);
+        assert_eq!(
+            Falling.may_graze([10.0, 16.0, 32.0], [10.0, 16.0, 32.0].map(g)),
+            None
+        );
         assert_eq!(Falling.may_graze(t, [1.0, -0.1, 2.0]), None);
         assert_eq!(Falling.may_graze(t, [1.0, 2.0, 1.0]), None);
     }
