@@ -1,5 +1,6 @@
 //! Convergence in ν and tolerance, and which tension converges (docs/model.md §7). The first
-//! table gives, for each paper preset, `dop853` and `dopri5` at ν = 1, 2, 3 and rtol 1e-5,
+//! table gives, for each paper preset, `dop853`, `dopri5` and `exprk43` (the default) at
+//! ν = 1, 2, 3 and rtol 1e-5,
 //! 1e-6, 1e-7 (atol = rtol/100, the default ratio), the RHS evaluations of the whole run and
 //! the relative errors in the end-event time (retrieval or slack) and the total impulse against
 //! ν = 8, `dop853`, rtol 1e-12, atol 1e-14. The second gives paper-thrust's retrieval time and
@@ -20,7 +21,11 @@ const PRESETS: [(&str, Build); 3] = [
     ("paper-tension-only", Params::paper_tension_only),
     ("paper-fast", Params::paper_fast),
 ];
-const METHODS: [(Method, &str); 2] = [(Method::Dop853, "dop853"), (Method::Dopri5, "dopri5")];
+const METHODS: [(Method, &str); 3] = [
+    (Method::Dop853, "dop853"),
+    (Method::Dopri5, "dopri5"),
+    (Method::ExpRk43, "exprk43"),
+];
 const MODES: [usize; 3] = [1, 2, 3];
 const RTOLS: [f64; 3] = [1e-5, 1e-6, 1e-7];
 const MODAL_MODES: [usize; 6] = [1, 2, 3, 4, 6, 8];

@@ -425,9 +425,9 @@ impl Params {
                 min_satellite_altitude_m: 100.0e3,
             },
             solver: Solver {
-                method: Method::Dopri5,
-                rtol: 1e-6,
-                atol: 1e-8,
+                method: Method::ExpRk43,
+                rtol: 1e-5,
+                atol: 1e-7,
                 max_step_s: 600.0,
                 event_tol_s: 1e-6,
                 max_steps: 5_000_000,
