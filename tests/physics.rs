@@ -748,14 +748,15 @@ fn every_brake_hold_is_seen_by_a_method_the_modes_do_not_limit() {
 }
 
 /// Four cases of the embedded nightly study (`studies/nightly.toml`, seed 20240601; case ids
-/// 5088, 1244, 3243, 469), as (ε [1/s], density scale, α₀ [rad], β₀ [rad], damping [Pa·s],
+/// 5088, 1244, 3243, 469, 885), as (ε [1/s], density scale, α₀ [rad], β₀ [rad], damping [Pa·s],
 /// E [Pa]), read from its dataset. Each has an extreme or a latch between two probe points
 /// of exprk43 at rtol 10⁻⁵: the tension dip after the axial switch (5088: 1.56 N, reported
 /// 1.94 N before the dip search looked past a step's start; 1244: 1.67 N, reported 2.00 N),
-/// a load peak while the brake holds (3243: 432.0 N, reported 425.4 N) and |β| grazing the
+/// load peaks while the brake holds (3243: 432.0 N, reported 425.4 N; 885: 420.9 N, reported
+/// 419.2 N, where the parabola put the peak 0.06 s after the step it was in) and |β| grazing the
 /// out-of-plane threshold by 2×10⁻⁵ rad for 10 s (469: the thruster fired 1,100 s late,
 /// +26 % impulse, before the locator probed the vertex of a grazing parabola).
-const NIGHTLY_EDGE_CASES: [(u32, [f64; 6]); 4] = [
+const NIGHTLY_EDGE_CASES: [(u32, [f64; 6]); 5] = [
     (
         5088,
         [
@@ -798,6 +799,17 @@ const NIGHTLY_EDGE_CASES: [(u32, [f64; 6]); 4] = [
             0.10767879436877151,
             91912021552.02798,
             52098951064.23088,
+        ],
+    ),
+    (
+        885,
+        [
+            1.1855109969884857e-4,
+            1.7113328963193424,
+            -0.0701592866978928,
+            0.16785938870783107,
+            48129021947.510086,
+            51069436912.45762,
         ],
     ),
 ];

@@ -210,8 +210,9 @@ impl<'m> Tracker<'m> {
     /// the tension, negated for the highest). Two triggers, both rare (a local extreme that
     /// is also the most extreme so far), so the search costs few evaluations:
     /// - the parabola through `f` at the span's start, midpoint and end has its vertex inside
-    ///   the span, below those three values and below every earlier point (searched on
-    ///   `[a, b]`);
+    ///   the span or within a quarter of it outside (the parabola's vertex is an estimate: a
+    ///   load peak 1.7 s before a 13.5 s step's end had its vertex 0.06 s after it), below
+    ///   those three values and below every earlier point (searched on `[a, b]`);
     /// - `f` is still falling at the span's start and its midpoint is higher, so it turns in
     ///   `[a, mid]`, though the parabola of this span alone may put its vertex before `a`;
     ///   searched on `[a, mid]` when the quadratic with the start's value and slope (from the
@@ -244,7 +245,11 @@ impl<'m> Tracker<'m> {
         // Not convex (or not finite): no interior vertex.
         let vertex_inside =
             root::parabola_vertex([a, mid, b], [fa, fm, fb]).is_some_and(|(vertex, lowest)| {
-                vertex > a && vertex < b && lowest < fa.min(fm).min(fb) && lowest < best
+                let margin = 0.25 * (b - a);
+                vertex > a - margin
+                    && vertex < b + margin
+                    && lowest < fa.min(fm).min(fb)
+                    && lowest < best
             });
         if vertex_inside {
             return Some(self.golden_section(
