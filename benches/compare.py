@@ -6,8 +6,9 @@ Sections: machine; RHS cost (criterion); per paper preset a work-precision table
 retrieval, steps, RHS evaluations, ns per RHS, errors against tether DOP853 at rtol 1e-12) for
 tether, the differential-equations DOP853 peer and the SciPy DOP853/LSODA peers; the speed-up at
 equal accuracy (the cheapest setting of each implementation within 1e-4 of the reference); the
-1- vs 2-thread throughput of a 1000-case study; peak RSS of 1k- vs 100k-case studies; the
-orchestration and Parquet share of a study's wall time.
+1- vs 2-thread throughput of a 1000-case study; the nightly study's throughput on 2 threads
+with the default solver and with dopri5 at rtol 1e-6 (the default before exprk43); peak RSS of
+1k- vs 100k-case studies; the orchestration and Parquet share of a study's wall time.
 
 Options: --quick (one preset, fewer repetitions, no 100k study), --skip-scipy.
 """
@@ -177,13 +178,27 @@ def methods():
 
 
 def tether_settings():
-    """(method, rtol) rows of the work-precision tables: dopri5 (the default) at 1e-5..1e-7,
-    DOP853 at 1e-6..1e-7, every other method at 1e-5..1e-7."""
+    """(method, rtol) rows of the work-precision tables: dopri5 at 1e-5..1e-7, DOP853 at
+    1e-6..1e-7, every other method (the default exprk43 among them) at 1e-5..1e-7."""
     rows = [("dopri5", r) for r in ("1e-5", "1e-6", "1e-7")] + [("dop853", r) for r in ("1e-6", "1e-7")]
     for m in methods():
         if m not in ("dopri5", "dop853"):
             rows += [(m, r) for r in ("1e-5", "1e-6", "1e-7")]
     return rows
+
+
+def nightly_with(base_set, path):
+    """studies/nightly.toml with `[base.set]` entries `base_set` (key -> TOML value) added,
+    written to `path`."""
+    with open(os.path.join(ROOT, "studies", "nightly.toml")) as f:
+        spec = f.read()
+    table = "\n".join(f'"{k}" = {v}' for k, v in base_set.items())
+    spec = spec.replace('[base]\npreset = "paper-thrust"\n', f'[base]\npreset = "paper-thrust"\n[base.set]\n{table}\n', 1)
+    if "[base.set]" not in spec:
+        raise RuntimeError("studies/nightly.toml: no `[base]` table with preset paper-thrust to extend")
+    with open(path, "w") as f:
+        f.write(spec)
+    return path
 
 
 def load_snapshot():
@@ -317,6 +332,31 @@ def main():
     P("")
     P(f"2-thread efficiency against that ceiling: **{tp / (2 * t2):.3f}** (the runner's own "
       f"overhead; {t1 / (2 * t2):.3f} against one core alone).\n")
+    # --- The nightly study before and after the default changed to exprk43.
+    tmp = tempfile.gettempdir()
+    nightly = {
+        "default (exprk43, rtol 1e-5)": os.path.join(ROOT, "studies", "nightly.toml"),
+        "dopri5, rtol 1e-6 (the default before)": nightly_with(
+            {"solver.method": '"dopri5"', "solver.rtol": "1e-6", "solver.atol": "1e-8"},
+            os.path.join(tmp, "tether-bench-nightly-dopri5.toml")),
+    }
+    with open(nightly[next(iter(nightly))]) as f:
+        n_nightly = int(re.search(r"^cases = (\d+)", f.read(), re.M).group(1))
+    walls = {k: [] for k in nightly}
+    for rep in range(1 if a.quick else 2):
+        for label, spec_path in nightly.items():
+            log(f"nightly study, {label}, 2 threads, repetition {rep + 1} ...")
+            walls[label].append(study_run(spec_path, 2, os.path.join(tmp, "tether-bench-nightly"))[0])
+    P(f"## Nightly study (`studies/nightly.toml`, {n_nightly} cases, 2 threads), before and after the default changed\n")
+    P("Best of the interleaved runs; the rows it gives agree within 1e-4 (docs/model.md §7).\n")
+    P("| solver | wall | cases/s | all walls |")
+    P("|---|---|---|---|")
+    for label, ws in walls.items():
+        P(f"| {label} | {min(ws):.1f} s | {n_nightly / min(ws):.0f} | {', '.join(f'{w:.1f}' for w in ws)} |")
+    labels = list(walls)
+    P(f"\nSpeed-up of the default: **{min(walls[labels[1]]) / min(walls[labels[0]]):.2f}×**.\n")
+    shutil.rmtree(os.path.join(tmp, "tether-bench-nightly"), ignore_errors=True)
+
     log("criterion: study batch64 + parquet_100k ...")
     st = criterion(["--warm-up-time", "1", "--measurement-time", "5"], pkg="tether-runner", bench="study")
     per_case = st.get("study/batch64", math.nan) / 64

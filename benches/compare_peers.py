@@ -180,21 +180,26 @@ def summary(P, results, impls):
 
 
 def against_default(P, results):
-    """tether's fastest setting within TOL against its default (dopri5 at rtol 1e-6), per preset:
-    the performance target is 3x less wall time and 5x fewer RHS evaluations."""
-    P(f"## tether's fastest setting within {TOL:g} against its default (dopri5, rtol 1e-6)\n")
-    P("| preset | default: time, RHS evals | fastest within the tolerance | time, RHS evals | time ratio | RHS ratio |")
-    P("|---|---|---|---|---|---|")
+    """tether's default (exprk43 at rtol 1e-5) and its fastest setting within TOL against dopri5
+    at rtol 1e-6 (the default before), per preset: the performance target is 3x less wall time
+    and 5x fewer RHS evaluations than dopri5 at 1e-6."""
+    P(f"## tether's default and its fastest setting within {TOL:g} against dopri5 at rtol 1e-6 (the default before)\n")
+    P("| preset | dopri5 1e-6: time, RHS evals | default exprk43 1e-5: time, RHS evals | time ratio | RHS ratio "
+      "| fastest within the tolerance | time, RHS evals | time ratio | RHS ratio |")
+    P("|---|---|---|---|---|---|---|---|---|")
+    pick = lambda rows, impl, rtol: next((r for r in rows if r["_impl"] == impl and r["_rtol"] == rtol), None)
+    cell = lambda r: f"{fmt_t(r['wall_s'])}, {r['rhs_evals']}"
+    ratios = lambda old, r: f"{old['wall_s'] / r['wall_s']:.2f}× | {old['rhs_evals'] / r['rhs_evals']:.2f}×"
     for preset, rows in results:
-        default = next((r for r in rows if r["_impl"] == "tether dopri5" and r["_rtol"] == 1e-6), None)
+        old = pick(rows, "tether dopri5", 1e-6)
+        new = pick(rows, "tether exprk43", 1e-5)
         within = [r for r in rows if r["_impl"].startswith("tether ") and r["_err"]["max"] <= TOL]
-        if default is None or not within:
-            P(f"| {preset} | {'-' if default is None else fmt_t(default['wall_s'])} | none | | | |")
+        if old is None or new is None or not within:
+            P(f"| {preset} | {'-' if old is None else cell(old)} | {'-' if new is None else cell(new)} | | | none | | | |")
             continue
         t = min(within, key=lambda r: r["wall_s"])
-        P(f"| {preset} | {fmt_t(default['wall_s'])}, {default['rhs_evals']} | {t['_impl']} rtol {t['_rtol']:g} | "
-          f"{fmt_t(t['wall_s'])}, {t['rhs_evals']} | {default['wall_s'] / t['wall_s']:.2f}× | "
-          f"{default['rhs_evals'] / t['rhs_evals']:.2f}× |")
+        P(f"| {preset} | {cell(old)} | {cell(new)} | {ratios(old, new)} | {t['_impl']} rtol {t['_rtol']:g} | "
+          f"{cell(t)} | {ratios(old, t)} |")
     P("")
 
 

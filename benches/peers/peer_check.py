@@ -13,7 +13,7 @@ PRESETS = ["paper-thrust", "paper-tension-only", "paper-fast"]
 
 
 def tether_summary(preset):
-    """`tether simulate --preset PRESET --json` (tether's default dopri5, rtol 1e-6)."""
+    """`tether simulate --preset PRESET --json` (tether's default solver: exprk43, rtol 1e-5)."""
     out = subprocess.run([scipy_peer.tether_bin(), "simulate", "--preset", preset, "--json"],
                          check=True, capture_output=True, text=True).stdout
     return json.loads(out)

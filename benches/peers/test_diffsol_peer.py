@@ -1,7 +1,7 @@
 """Agreement test: the diffsol peer (diffsol/ — tether-core's own right-hand side driven by the
 diffsol crate's BDF and ESDIRK3(4) at rtol 1e-7, with diffsol's root finding for the events)
-agrees with `tether simulate` (dopri5, rtol 1e-6) on the paper presets: same outcome, and
-retrieval/slack time and total impulse within REL. This checks the solver and the event and
+agrees with `tether simulate` (its default exprk43, rtol 1e-5) on the paper presets: same outcome,
+and retrieval/slack time and total impulse within REL. This checks the solver and the event and
 restart logic of the peer, not the model (which is tether's own).
 
 Opt-in: the peer is a separate release build of diffsol and its dependencies (several minutes

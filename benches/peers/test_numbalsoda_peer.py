@@ -1,8 +1,8 @@
 """Agreement test: the numbalsoda peer (numbalsoda-peer/numbalsoda_peer.py — the numba port of the
 SciPy peer's model, an implementation independent of tether-core, integrated by numbalsoda's
 LSODA and DOP853 at rtol 1e-7 with events on a 20 s grid refined to 1e-6 s) agrees with
-`tether simulate` (dopri5, rtol 1e-6) on the paper presets: same outcome, and retrieval/slack
-time and total impulse within REL.
+`tether simulate` (its default exprk43, rtol 1e-5) on the paper presets: same outcome, and
+retrieval/slack time and total impulse within REL.
 
 Opt-in: numbalsoda has no wheel here and builds from source with gfortran (about 40 s plus the
 apt package), so the test is skipped when it is not installed; benches/peers/setup.sh installs

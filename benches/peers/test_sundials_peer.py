@@ -1,8 +1,8 @@
 """Agreement test: the CVODE peer (sundials/sundials_peer.py — the numba port of the SciPy
 peer's model, independent of tether-core, integrated by SUNDIALS CVODE BDF through
 scikit-sundae at rtol 1e-7 with CVODE's root finding for the events) agrees with
-`tether simulate` (dopri5, rtol 1e-6) on the paper presets: same outcome, and retrieval/slack
-time and total impulse within REL. numba and scikit-sundae are pip wheels. About 15 s (numba
+`tether simulate` (its default exprk43, rtol 1e-5) on the paper presets: same outcome, and
+retrieval/slack time and total impulse within REL. numba and scikit-sundae are pip wheels. About 15 s (numba
 compilation, cached on disk after the first run).
 """
 import os
