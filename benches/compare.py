@@ -332,6 +332,21 @@ def main():
     P("")
     P(f"2-thread efficiency against that ceiling: **{tp / (2 * t2):.3f}** (the runner's own "
       f"overhead; {t1 / (2 * t2):.3f} against one core alone).\n")
+    log("criterion: study batch64 + parquet_100k ...")
+    st = criterion(["--warm-up-time", "1", "--measurement-time", "5"], pkg="tether-runner", bench="study")
+    per_case = st.get("study/batch64", math.nan) / 64
+    parquet = st.get("study/parquet_100k", math.nan)
+    orch = (t1 - 1000 * per_case) / t1
+    share = (f"is **{orch * 100:.2f} %**" if orch >= 0 else
+             f"is below this comparison's resolution (the two timings, taken minutes apart, "
+             f"differ by {-orch * 100:.1f} % the other way)")
+    P(f"Orchestration and Parquet share of the 1-thread study: one case through `run_case` "
+      f"{per_case * 1e3:.2f} ms (criterion `study/batch64` / 64), so 1000 cases compute for "
+      f"{1000 * per_case:.2f} s of the {t1:.2f} s wall: everything else (thread pool, progress, "
+      f"Parquet, manifest) {share}. The Parquet writer alone takes "
+      f"{parquet * 1e3:.0f} ms per 100 000 rows (`study/parquet_100k`), i.e. "
+      f"**{parquet / 100 / t1 * 100:.3f} %** of this study's wall time.\n")
+
     # --- The nightly study before and after the default changed to exprk43.
     tmp = tempfile.gettempdir()
     nightly = {
@@ -356,21 +371,6 @@ def main():
     labels = list(walls)
     P(f"\nSpeed-up of the default: **{min(walls[labels[1]]) / min(walls[labels[0]]):.2f}×**.\n")
     shutil.rmtree(os.path.join(tmp, "tether-bench-nightly"), ignore_errors=True)
-
-    log("criterion: study batch64 + parquet_100k ...")
-    st = criterion(["--warm-up-time", "1", "--measurement-time", "5"], pkg="tether-runner", bench="study")
-    per_case = st.get("study/batch64", math.nan) / 64
-    parquet = st.get("study/parquet_100k", math.nan)
-    orch = (t1 - 1000 * per_case) / t1
-    share = (f"is **{orch * 100:.2f} %**" if orch >= 0 else
-             f"is below this comparison's resolution (the two timings, taken minutes apart, "
-             f"differ by {-orch * 100:.1f} % the other way)")
-    P(f"Orchestration and Parquet share of the 1-thread study: one case through `run_case` "
-      f"{per_case * 1e3:.2f} ms (criterion `study/batch64` / 64), so 1000 cases compute for "
-      f"{1000 * per_case:.2f} s of the {t1:.2f} s wall: everything else (thread pool, progress, "
-      f"Parquet, manifest) {share}. The Parquet writer alone takes "
-      f"{parquet * 1e3:.0f} ms per 100 000 rows (`study/parquet_100k`), i.e. "
-      f"**{parquet / 100 / t1 * 100:.3f} %** of this study's wall time.\n")
 
     # --- Peak RSS.
     P("## Peak RSS as a study grows (`/usr/bin/time -v`, 2 threads; cases are the first 600 s of a retrieval)\n")
