@@ -618,9 +618,10 @@ fn law_switch_past_zero() -> Params {
     ])
 }
 
-/// paper-thrust at one point of `studies/robustness.toml`'s design: retrieval rate [1/s],
-/// density scale, α₀ [rad], β₀ [rad], tether damping [Pa·s] and elastic modulus [Pa] (the
-/// values of the case's row).
+/// paper-thrust at one point of a dispersed design (`studies/robustness.toml`'s, or the
+/// nightly study's, which samples the same keys): retrieval rate [1/s], density scale,
+/// α₀ [rad], β₀ [rad], tether damping [Pa·s] and elastic modulus [Pa] (the values of the
+/// case's row).
 fn robustness_point([rate, density, alpha, beta, damping, modulus]: [f64; 6]) -> Params {
     let mut p = Params::paper_thrust();
     p.control.retrieval_rate_per_s = rate;
@@ -818,14 +819,8 @@ const NIGHTLY_EDGE_CASES: [(u32, [f64; 6]); 5] = [
 fn extremes_and_latches_between_probes_match_a_tight_reference() {
     // Reference: dop853 at rtol 1e-11, whose steps are short enough for every probe.
     // Tolerances: 1e-4 relative, the accuracy the default is chosen for (docs/model.md §7).
-    for (id, [eps, density, alpha0, beta0, damping, modulus]) in NIGHTLY_EDGE_CASES {
-        let mut p = Params::paper_thrust();
-        p.control.retrieval_rate_per_s = eps;
-        p.environment.density_scale = density;
-        p.initial.alpha_rad = alpha0;
-        p.initial.beta_rad = beta0;
-        p.tether.damping_pa_s = damping;
-        p.tether.elastic_modulus_pa = modulus;
+    for (id, point) in NIGHTLY_EDGE_CASES {
+        let p = robustness_point(point);
         let with = |method, rtol: f64| {
             let mut q = p.clone();
             q.solver.method = method;
