@@ -63,14 +63,20 @@ impl Direction {
     /// the nearer point is also where the function turned back from zero (a sampled minimum
     /// of |g|, see [`EventLocator::solve_until`]).
     pub fn may_hide_crossing(self, g0: f64, g1: f64) -> bool {
-        let above = g0 > 0.0 && g1 > 0.0;
-        let below = g0 < 0.0 && g1 < 0.0;
-        let leaves_side = match self {
+        self.all_on_leaving_side(&[g0, g1]) && g0.abs().min(g1.abs()) < (g1 - g0).abs()
+    }
+
+    /// True when every value of `g` is strictly on the side a function leaves when it crosses
+    /// in this direction (above zero for `Falling`, below for `Rising`, either for `Either`,
+    /// the same side throughout).
+    fn all_on_leaving_side(self, g: &[f64]) -> bool {
+        let above = g.iter().all(|&v| v > 0.0);
+        let below = g.iter().all(|&v| v < 0.0);
+        match self {
             Direction::Rising => below,
             Direction::Falling | Direction::FallingOrLeavingZero => above,
             Direction::Either => above || below,
-        };
-        leaves_side && g0.abs().min(g1.abs()) < (g1 - g0).abs()
+        }
     }
 
     /// Where a smooth function with values `g` at three consecutive probe times `t`, all on
@@ -81,13 +87,7 @@ impl Direction {
     /// says nothing) shows this way: |β| passing its thruster threshold by 2×10⁻⁵ rad for
     /// 10 s, inside a 32 s step whose probes read 2.9×10⁻⁵, 3.4×10⁻⁵ and 4.6×10⁻⁴ rad.
     pub fn may_graze(self, t: [f64; 3], g: [f64; 3]) -> Option<f64> {
-        let side = |a: f64| match self {
-            Direction::Rising => a < 0.0,
-            Direction::Falling | Direction::FallingOrLeavingZero => a > 0.0,
-            Direction::Either => a != 0.0,
-        };
-        let same_sign = g[0] * g[1] > 0.0 && g[1] * g[2] > 0.0;
-        if !(same_sign && side(g[1])) {
+        if !self.all_on_leaving_side(&g) {
             return None;
         }
         root::parabola_vertex(t, g.map(f64::abs))

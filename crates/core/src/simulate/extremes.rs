@@ -5,10 +5,12 @@
 //! Which interior points: the state-only quantities (length, angles, altitude) are read from the
 //! interpolant at ¼, ½ and ¾ of each step (no right-hand-side evaluation); the tensions need the
 //! model's right-hand side and are evaluated at the step midpoint (one evaluation per accepted
-//! step), and where the parabola through a step's start, midpoint and end tensions has a new
-//! lowest vertex inside the step, the dip is located by golden-section search on the dense
+//! step), and where a new lowest control tension or highest station tension is plausible inside
+//! the step (from the parabola through its start, midpoint and end tensions, or a tension still
+//! falling, or rising, at its start), it is located by golden-section search on the dense
 //! output (`tracker.rs`, `search_tension_dip`). tests/paper.rs compares the paper cases'
-//! extremes with trajectories sampled every 0.25 s.
+//! extremes with trajectories sampled every 0.25 s; tests/physics.rs dispersed cases with a
+//! tight reference.
 
 use crate::model::{Model, Outputs};
 

@@ -68,8 +68,6 @@ enum TensionExtreme {
 }
 
 impl TensionExtreme {
-    const BOTH: [Self; 2] = [Self::LowestControl, Self::HighestStation];
-
     /// What the search minimises [N]: the tension, negated for the highest.
     fn objective(self, model: &Model, out: &Outputs) -> f64 {
         match self {
@@ -98,8 +96,8 @@ pub(super) struct Tracker<'m> {
     pub(super) traj: Option<Trajectory>,
     /// Physical state of the last evaluation through [`EventHandler::values`].
     pub(super) yp: Vec<f64>,
-    /// [`TensionExtreme::objective`] of each extreme at the start of the searched span [N].
-    start_objective: [f64; 2],
+    /// Outputs at the start of the searched span.
+    out_start: Outputs,
     /// Outputs at the midpoint of the searched span.
     out_mid: Outputs,
     /// Outputs and physical state at the step end.
@@ -131,7 +129,7 @@ impl<'m> Tracker<'m> {
             ext: Extremes::default(),
             traj: opts.sample_interval_s.map(|_| Trajectory::new(model.nu)),
             yp: vec![0.0; n],
-            start_objective: [f64::NAN; 2],
+            out_start: Outputs::default(),
             out_mid: Outputs::default(),
             out_end: Outputs::default(),
             last_span: [None; 2],
@@ -234,7 +232,7 @@ impl<'m> Tracker<'m> {
     ) -> Option<f64> {
         let k = which as usize;
         let f = |out: &Outputs| which.objective(self.model, out);
-        let (fa, fm, fb) = (self.start_objective[k], f(&self.out_mid), f(&self.out_end));
+        let (fa, fm, fb) = (f(&self.out_start), f(&self.out_mid), f(&self.out_end));
         let best = which.objective_of_extremes(&self.ext);
         let slope_at_start = match self.last_span[k] {
             Some((t_end, slope)) if t_end == a => Some(slope),
@@ -373,10 +371,7 @@ impl<'m> EventHandler<ScaledSystem<'m>> for Tracker<'m> {
             g,
         );
         match at {
-            Probe::Start => {
-                self.start_objective =
-                    TensionExtreme::BOTH.map(|w| w.objective(self.model, &sys.out));
-            }
+            Probe::Start => self.out_start = sys.out,
             Probe::StepMid => self.out_mid = sys.out,
             Probe::StepEnd => {
                 self.out_end = sys.out;
@@ -387,9 +382,9 @@ impl<'m> EventHandler<ScaledSystem<'m>> for Tracker<'m> {
     }
 
     /// The lowest point of a tension dip inside the span ([`Self::search_tension_dip`]), when
-    /// the search ran: the slack (g = tension) and the axial switch (g = tension − 2 N) may
+    /// that search ran: the slack (g = tension) and the axial switch (g = tension − 2 N) may
     /// cross and recross there between the locator's probes, which all show a higher
-    /// tension. The point is the search's last or nearly last evaluation, so the system's
+    /// tension; else the highest point of a load peak, where the breaking load may. The point is the search's last or nearly last evaluation, so the system's
     /// cache usually holds it and the probe costs no evaluation.
     fn interior_probe<St: Stepper<ScaledSystem<'m>> + ?Sized>(
         &mut self,
