@@ -3,8 +3,8 @@
 //! the RHS evaluations of the whole run (stages, event functions, outputs), the best wall time
 //! of three runs, and the relative errors in the end-event time (retrieval or slack) and the
 //! total impulse against DOP853 at rtol 1e-12, atol 1e-14. A last table gives, per preset, the
-//! cheapest setting of each method reaching 1e-4 in both, against today's default (dopri5 at
-//! rtol 1e-6).
+//! cheapest setting of each method reaching 1e-4 in both, against dopri5 at rtol 1e-6 (the
+//! default before exprk43 and the baseline of the performance targets).
 //!
 //! `cargo run --release -p tether-core --example work_precision [-- --methods dopri5,adams]`
 use std::time::Instant;
@@ -129,7 +129,7 @@ fn main() {
     let mut best_lines = Vec::new();
     for preset in PRESETS {
         let rows = preset_rows(preset, &methods);
-        let (default, default_ms) = run(preset, Method::Dopri5, 1e-6, 1e-8, 3);
+        let (baseline, baseline_ms) = run(preset, Method::Dopri5, 1e-6, 1e-8, 3);
         for &m in &methods {
             let best = rows
                 .iter()
@@ -144,8 +144,8 @@ fn main() {
                     r.wall_ms,
                     r.err_time,
                     r.err_impulse,
-                    default.rhs_evals as f64 / r.summary.rhs_evals as f64,
-                    default_ms / r.wall_ms
+                    baseline.rhs_evals as f64 / r.summary.rhs_evals as f64,
+                    baseline_ms / r.wall_ms
                 ));
             }
         }
