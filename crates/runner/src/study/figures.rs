@@ -341,8 +341,8 @@ where
 
 /// The series legend of every tether figure: a framed box at `position`, labels in the
 /// embedded font at `font` px, the background white at `opacity`.
-pub fn draw_legend<'a, 'b>(
-    chart: &mut Chart<'a, 'b>,
+pub fn draw_legend<'a, 'b, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, BitMapBackend<'b>, CT>,
     position: SeriesLabelPosition,
     font: u32,
     opacity: f64,

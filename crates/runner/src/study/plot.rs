@@ -451,6 +451,222 @@ pub fn bars(
     Ok(())
 }
 
+/// The glyph of a [`LogSeries`]: series differ by shape as well as shade, so that a grey-scale
+/// print keeps them apart.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Glyph {
+    /// A filled circle.
+    Circle,
+    /// An open square.
+    Square,
+    /// An open triangle.
+    Triangle,
+    /// A cross.
+    Cross,
+    /// A filled diamond.
+    Diamond,
+}
+
+/// One series of a [`LogLog`] panel: legend name, points (x, y), both positive (others are
+/// left out), joined in their order, and how they are drawn.
+pub struct LogSeries {
+    /// Legend name.
+    pub name: String,
+    /// The points, joined in this order.
+    pub points: Vec<(f64, f64)>,
+    /// The point glyph.
+    pub glyph: Glyph,
+    /// Line and glyph colour.
+    pub ink: RGBColor,
+}
+
+/// One panel of a [`LogLog`] figure.
+pub struct LogPanel {
+    /// Panel title.
+    pub title: String,
+    /// Its series.
+    pub series: Vec<LogSeries>,
+    /// Points circled and labelled (e.g. the default setting).
+    pub highlights: Vec<((f64, f64), String)>,
+}
+
+/// Panels side by side on log–log axes that share their labels and a dashed horizontal
+/// reference line (e.g. an accuracy target).
+pub struct LogLog<'a> {
+    /// Figure title.
+    pub title: &'a str,
+    /// x axis label.
+    pub x_label: &'a str,
+    /// y axis label.
+    pub y_label: &'a str,
+    /// The panels, left to right.
+    pub panels: Vec<LogPanel>,
+    /// A horizontal line at y with its label.
+    pub reference: Option<(f64, String)>,
+}
+
+/// Draws a [`LogLog`] figure; the axes of every panel span all panels' points.
+pub fn log_log(path: &Path, fig: &LogLog<'_>) -> Result<()> {
+    super::figures::register_font()?;
+    let width = 40 + 520 * fig.panels.len().max(1) as u32;
+    let root = BitMapBackend::new(path, (width, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let root = root
+        .titled(fig.title, (FAMILY, 22).into_font())
+        .map_err(err)?;
+    let points = || {
+        fig.panels
+            .iter()
+            .flat_map(|p| p.series.iter().flat_map(|s| s.points.iter().copied()))
+            .filter(plottable)
+    };
+    let ys = points()
+        .map(|p| p.1)
+        .chain(fig.reference.iter().map(|r| r.0));
+    let axes = (decades(points().map(|p| p.0)), decades(ys));
+    let areas = root.split_evenly((1, fig.panels.len().max(1)));
+    for (panel, area) in fig.panels.iter().zip(&areas) {
+        log_panel(area, fig, panel, axes)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// A point a log–log axis can show.
+fn plottable(&(x, y): &(f64, f64)) -> bool {
+    x > 0.0 && y > 0.0 && x.is_finite() && y.is_finite()
+}
+
+/// One panel of a [`LogLog`] figure on `area` with the x and y ranges `axes`.
+fn log_panel(
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    fig: &LogLog<'_>,
+    panel: &LogPanel,
+    ((x0, x1), (y0, y1)): ((f64, f64), (f64, f64)),
+) -> Result<()> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, (FAMILY, 18))
+        .margin(12)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc(fig.x_label)
+        .y_desc(fig.y_label)
+        .x_label_formatter(&|v| format!("{v:.0e}"))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .label_style((FAMILY, 14))
+        .axis_desc_style((FAMILY, 16))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(err)?;
+    if let Some((y, label)) = &fig.reference {
+        let grey = RGBColor(90, 90, 90);
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(x0, *y), (x1, *y)],
+                6,
+                4,
+                grey.stroke_width(1),
+            ))
+            .map_err(err)?;
+        let at = (x0 * (x1 / x0).powf(0.02), *y * (y1 / y0).powf(0.025));
+        let font = (FAMILY, 13).into_font().color(&grey);
+        chart
+            .draw_series(std::iter::once(Text::new(label.clone(), at, font)))
+            .map_err(err)?;
+    }
+    for s in &panel.series {
+        let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(plottable).collect();
+        chart
+            .draw_series(LineSeries::new(pts.iter().copied(), s.ink.stroke_width(1)))
+            .map_err(err)?;
+        draw_glyphs(&mut chart, &pts, s.glyph, s.ink)?.label(s.name.as_str());
+    }
+    for (at, label) in &panel.highlights {
+        let ring = EmptyElement::at(*at)
+            + Circle::new((0, 0), 11, BLACK.stroke_width(2))
+            + Text::new(label.clone(), (14, 6), (FAMILY, 15).into_font());
+        chart.draw_series(std::iter::once(ring)).map_err(err)?;
+    }
+    super::figures::draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 14, 0.9)
+}
+
+/// The glyphs of one series at `pts`, with the same glyph as its legend entry.
+fn draw_glyphs<'c, 'a, 'b, CT>(
+    chart: &'c mut ChartContext<'a, BitMapBackend<'b>, CT>,
+    pts: &[(f64, f64)],
+    glyph: Glyph,
+    ink: RGBColor,
+) -> Result<&'c mut plotters::chart::SeriesAnno<'a, BitMapBackend<'b>>>
+where
+    'b: 'a,
+    CT: CoordTranslate<From = (f64, f64)>,
+{
+    let open = ink.stroke_width(2);
+    let at = |p: (f64, f64)| EmptyElement::at(p);
+    let anno = match glyph {
+        Glyph::Circle => chart
+            .draw_series(
+                pts.iter()
+                    .map(|&p| at(p) + Circle::new((0, 0), 4, ink.filled())),
+            )
+            .map_err(err)?
+            .legend(move |c| EmptyElement::at(c) + Circle::new((0, 0), 4, ink.filled())),
+        Glyph::Square => chart
+            .draw_series(
+                pts.iter()
+                    .map(|&p| at(p) + Rectangle::new([(-4, -4), (4, 4)], open)),
+            )
+            .map_err(err)?
+            .legend(move |c| EmptyElement::at(c) + Rectangle::new([(-4, -4), (4, 4)], open)),
+        Glyph::Triangle => {
+            let edge = vec![(0, -6), (5, 4), (-5, 4), (0, -6)];
+            let e2 = edge.clone();
+            chart
+                .draw_series(
+                    pts.iter()
+                        .map(|&p| at(p) + PathElement::new(edge.clone(), open)),
+                )
+                .map_err(err)?
+                .legend(move |c| EmptyElement::at(c) + PathElement::new(e2.clone(), open))
+        }
+        Glyph::Cross => chart
+            .draw_series(pts.iter().map(|&p| at(p) + Cross::new((0, 0), 5, open)))
+            .map_err(err)?
+            .legend(move |c| EmptyElement::at(c) + Cross::new((0, 0), 5, open)),
+        Glyph::Diamond => {
+            let shape = vec![(0, -6), (6, 0), (0, 6), (-6, 0)];
+            let s2 = shape.clone();
+            chart
+                .draw_series(
+                    pts.iter()
+                        .map(|&p| at(p) + Polygon::new(shape.clone(), ink.filled())),
+                )
+                .map_err(err)?
+                .legend(move |c| EmptyElement::at(c) + Polygon::new(s2.clone(), ink.filled()))
+        }
+    };
+    Ok(anno)
+}
+
+/// Whole decades around the positive finite values ([1, 10] when there are none).
+fn decades(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| *v > 0.0 && v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if !lo.is_finite() {
+        return (1.0, 10.0);
+    }
+    let lo = 10f64.powf(lo.log10().floor());
+    let hi = 10f64.powf(hi.log10().ceil()).max(lo * 10.0);
+    (lo, hi)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -466,5 +682,17 @@ mod tests {
             assert!(l < last, "luma not decreasing at {i}: {l} >= {last}");
             last = l;
         }
+    }
+
+    #[test]
+    fn log_axes_span_whole_decades_around_the_points() {
+        assert_eq!(decades([3e3, 4.5e4].into_iter()), (1e3, 1e5));
+        assert_eq!(
+            decades([2e-9, 1e-4, 0.0, f64::NAN].into_iter()),
+            (1e-9, 1e-4)
+        );
+        // One value on a decade still gets a decade of room.
+        assert_eq!(decades([1e-4].into_iter()), (1e-4, 1e-3));
+        assert_eq!(decades(std::iter::empty()), (1.0, 10.0));
     }
 }

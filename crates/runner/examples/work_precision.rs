@@ -6,10 +6,17 @@
 //! cheapest setting of each method reaching 1e-4 in both, against dopri5 at rtol 1e-6 (the
 //! default before exprk43 and the baseline of the performance targets).
 //!
-//! `cargo run --release -p tether-core --example work_precision [-- --methods dopri5,adams]`
+//! With `--figure PATH` it also draws the work-precision figure (PNG): per preset, the larger
+//! of the two errors against the RHS evaluations, one line per method over its tolerances,
+//! the 1e-4 target dashed and the default setting (the presets' own solver) circled.
+//!
+//! `cargo run --release -p tether-runner --example work_precision [-- --methods dopri5,adams]
+//! [--figure docs/figures/work-precision.png]`
+use std::path::PathBuf;
 use std::time::Instant;
 use tether_core::ode::Method;
 use tether_core::{simulate, Params, Preset, RunOptions, Summary};
+use tether_runner::study::plot::{log_log, Glyph, LogLog, LogPanel, LogSeries};
 
 const PRESETS: [&str; 3] = ["paper-thrust", "paper-tension-only", "paper-fast"];
 const RTOLS: [f64; 6] = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8];
@@ -64,13 +71,16 @@ fn name(m: Method) -> &'static str {
     NAMES.iter().find(|(k, _)| *k == m).map_or("?", |(_, n)| n)
 }
 
-fn methods_from_args() -> Vec<Method> {
+/// The value after `flag` on the command line, if given.
+fn arg(flag: &str) -> Option<String> {
     let args: Vec<String> = std::env::args().collect();
-    let list = args
-        .iter()
-        .position(|a| a == "--methods")
+    args.iter()
+        .position(|a| a == flag)
         .and_then(|i| args.get(i + 1).cloned())
-        .unwrap_or_else(|| "dopri5,dop853,ark436,exprk43,adams".into());
+}
+
+fn methods_from_args() -> Vec<Method> {
+    let list = arg("--methods").unwrap_or_else(|| "dopri5,dop853,ark436,exprk43,adams".into());
     list.split(',')
         .map(|m| {
             NAMES
@@ -124,11 +134,70 @@ fn preset_rows(preset: &str, methods: &[Method]) -> Vec<Row> {
     rows
 }
 
+/// How each method is drawn: glyph and ink (the default's method darkest).
+fn style(m: Method) -> (Glyph, plotters::style::RGBColor) {
+    use plotters::style::RGBColor;
+    match m {
+        Method::Dopri5 => (Glyph::Circle, RGBColor(110, 110, 110)),
+        Method::Dop853 => (Glyph::Square, RGBColor(150, 150, 150)),
+        Method::Ark436 => (Glyph::Triangle, RGBColor(170, 170, 170)),
+        Method::ExpRk43 => (Glyph::Diamond, RGBColor(0, 0, 0)),
+        Method::Adams => (Glyph::Cross, RGBColor(90, 90, 90)),
+    }
+}
+
+/// One panel of the figure: each method's (RHS evaluations, larger error) over its
+/// tolerances, and the default setting circled.
+fn panel(preset: &str, rows: &[Row], methods: &[Method]) -> LogPanel {
+    let worst = |r: &Row| r.err_time.max(r.err_impulse);
+    let series = methods
+        .iter()
+        .map(|&m| {
+            let (glyph, ink) = style(m);
+            LogSeries {
+                name: name(m).to_string(),
+                points: rows
+                    .iter()
+                    .filter(|r| r.method == m)
+                    .map(|r| (r.summary.rhs_evals as f64, worst(r)))
+                    .collect(),
+                glyph,
+                ink,
+            }
+        })
+        .collect();
+    // The default (the presets' own solver) and the former default, as the table runs them
+    // (atol = rtol/100, which is the defaults' ratio to rounding).
+    let default = (Preset::by_name(preset).expect("preset").build)().solver;
+    let marked = [
+        (default.method, default.rtol, default.atol, "default"),
+        (Method::Dopri5, 1e-6, 1e-8, "before"),
+    ];
+    let highlights = marked
+        .iter()
+        .filter_map(|&(m, rtol, atol, what)| {
+            let r = rows.iter().find(|r| {
+                r.method == m && r.rtol == rtol && (r.rtol / 100.0 - atol).abs() <= 1e-9 * atol
+            })?;
+            let label = format!("{what}: {} {:.0e}", name(m), rtol);
+            Some(((r.summary.rhs_evals as f64, worst(r)), label))
+        })
+        .collect();
+    LogPanel {
+        title: preset.to_string(),
+        series,
+        highlights,
+    }
+}
+
 fn main() {
     let methods = methods_from_args();
+    let figure = arg("--figure").map(PathBuf::from);
     let mut best_lines = Vec::new();
+    let mut panels = Vec::new();
     for preset in PRESETS {
         let rows = preset_rows(preset, &methods);
+        panels.push(panel(preset, &rows, &methods));
         let (baseline, baseline_ms) = run(preset, Method::Dopri5, 1e-6, 1e-8, 3);
         for &m in &methods {
             let best = rows
@@ -155,5 +224,18 @@ fn main() {
     println!("|---|---|---|---|---|---|---|---|---|");
     for l in best_lines {
         println!("{l}");
+    }
+    if let Some(path) = figure {
+        let fig = LogLog {
+            title: "Work-precision on the paper presets (nu = 2, atol = rtol/100)",
+            x_label: "RHS evaluations per retrieval",
+            y_label: "larger rel. error, end time or impulse",
+            panels,
+            reference: Some((TARGET, format!("target {TARGET:.0e}"))),
+        };
+        if let Err(e) = log_log(&path, &fig) {
+            eprintln!("work_precision: {}: {e:#}", path.display());
+            std::process::exit(1);
+        }
     }
 }
