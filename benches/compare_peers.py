@@ -177,6 +177,7 @@ def summary(P, results, impls):
             P(f"| {preset} | {name} | rtol {b['_rtol']:g} | {fmt_t(b['wall_s'])} | {b['rhs_evals']} | {tr} | {rr} |")
     P("")
     against_default(P, results)
+    what_five_times_takes(P, results)
 
 
 def against_default(P, results):
@@ -200,6 +201,43 @@ def against_default(P, results):
         t = min(within, key=lambda r: r["wall_s"])
         P(f"| {preset} | {cell(old)} | {cell(new)} | {ratios(old, new)} | {t['_impl']} rtol {t['_rtol']:g} | "
           f"{cell(t)} | {ratios(old, t)} |")
+    P("")
+
+
+def what_five_times_takes(P, results):
+    """The 5x-over-the-fastest-peer target against what tether's time is made of, per preset:
+    the fastest peer and tether's fastest setting within TOL, the cost of one RHS evaluation
+    (tether dopri5's least wall per evaluation over its tolerances: the RHS plus an explicit
+    method's few vector operations, an upper bound on the RHS alone), hence the part
+    of tether's time that is not RHS, the ratio tether would reach with that part at zero, and
+    the RHS evaluations 5x would allow at zero and at today's cost per evaluation."""
+    P(f"## What 5× over the fastest peer would take (each at its cheapest setting within {TOL:g})\n")
+    P("RHS cost = tether dopri5's least wall per RHS evaluation over its tolerances (the RHS plus "
+      "an explicit step's vector operations); the fastest peers use tether-core's "
+      "own RHS (diffsol) or a compiled copy (numba), so the ratio is made by the number of evaluations "
+      "and the integrator's own work per evaluation.\n")
+    P("| preset | fastest peer | tether fastest | RHS cost | tether's non-RHS share | ratio with it at zero "
+      "| RHS evals for 5×: at zero non-RHS cost | at today's cost per evaluation |")
+    P("|---|---|---|---|---|---|---|---|")
+    for preset, rows in results:
+        best = cheapest(rows)
+        peers = [r for k, r in best.items() if not k.startswith("tether ")]
+        ours = [r for k, r in best.items() if k.startswith("tether ")]
+        dopri = [r for r in rows if r["_impl"] == "tether dopri5"]
+        if not peers or not ours or not dopri:
+            P(f"| {preset} | - | - | - | - | - | - | - |")
+            continue
+        peer = min(peers, key=lambda r: r["wall_s"])
+        t = min(ours, key=lambda r: r["wall_s"])
+        c = min(r["wall_s"] / r["rhs_evals"] for r in dopri)
+        share = 1.0 - t["rhs_evals"] * c / t["wall_s"]
+        bound = peer["wall_s"] / (t["rhs_evals"] * c)
+        at_zero = peer["wall_s"] / (5.0 * c)
+        at_today = peer["wall_s"] / (5.0 * t["wall_s"] / t["rhs_evals"])
+        P(f"| {preset} | {peer['_impl']} rtol {peer['_rtol']:g}: {fmt_t(peer['wall_s'])} | {t['_impl']} rtol "
+          f"{t['_rtol']:g}: {fmt_t(t['wall_s'])}, {t['rhs_evals']} evals | {c * 1e9:.0f} ns | {100 * share:.0f} % | "
+          f"{bound:.2f}× | {at_zero:.0f} ({t['rhs_evals'] / at_zero:.2f}× fewer) | "
+          f"{at_today:.0f} ({t['rhs_evals'] / at_today:.2f}× fewer) |")
     P("")
 
 
