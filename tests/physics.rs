@@ -748,7 +748,7 @@ fn every_brake_hold_is_seen_by_a_method_the_modes_do_not_limit() {
     assert!(rel < 1e-4, "total impulse {rel:.1e} off the default's");
 }
 
-/// Four cases of the embedded nightly study (`studies/nightly.toml`, seed 20240601; case ids
+/// Five cases of the embedded nightly study (`studies/nightly.toml`, seed 20240601; case ids
 /// 5088, 1244, 3243, 469, 885), as (ε [1/s], density scale, α₀ [rad], β₀ [rad], damping [Pa·s],
 /// E [Pa]), read from its dataset. Each has an extreme or a latch between two probe points
 /// of exprk43 at rtol 10⁻⁵: the tension dip after the axial switch (5088: 1.56 N, reported
@@ -816,10 +816,77 @@ const NIGHTLY_EDGE_CASES: [(u32, [f64; 6]); 5] = [
 ];
 
 #[test]
+fn a_load_peak_just_before_a_step_end_is_found_from_the_next_step() {
+    // Case 8 of `studies/threshold-sweep.toml` (seed 1982) run with `tether.modes = 4`, its
+    // sampled values read from the dataset: the tension at the drum peaks at 284.852 N 35.0 s
+    // into the run, 1.6 s before the end of a 16 s exprk43 step whose start, midpoint and end
+    // (283.73, 284.29, 284.78 N) still rise; the next step falls from its start. Before the
+    // search for a turn right after a step's start also looked a quarter of the earlier step
+    // back (on the extrapolated dense output), the maximum was reported as 284.779 N.
+    // Reference: dop853 at rtol 1e-11; tolerance 1e-4 relative, as above.
+    let mut p = Params::paper_thrust();
+    p.tether.modes = 4;
+    p.thrusters.axial_tension_threshold_n = 1.0;
+    p.thrusters.inplane_threshold_rad = -0.25;
+    p.thrusters.outofplane_threshold_rad = 0.25;
+    p.environment.density_scale = 0.8553206674238104;
+    p.initial.alpha_rad = -0.049881795200750575;
+    p.initial.beta_rad = 0.09090819798784691;
+    p.tether.elastic_modulus_pa = 49688534862.96121;
+    let default = simulate(&p, &RunOptions::default()).expect("valid case").0;
+    let mut tight = p.clone();
+    tight.solver.method = Method::Dop853;
+    tight.solver.rtol = 1e-11;
+    tight.solver.atol = 1e-13;
+    let reference = simulate(&tight, &RunOptions::default())
+        .expect("valid case")
+        .0;
+    let rel = (default.max_tension_n / reference.max_tension_n - 1.0).abs();
+    assert!(
+        rel < 1e-4,
+        "max tension {} N against {} N",
+        default.max_tension_n,
+        reference.max_tension_n
+    );
+}
+
+/// Two cases of `studies/robustness.toml` (seed 4211; case ids 174, 1455), as in
+/// [`NIGHTLY_EDGE_CASES`], read from its dataset: extremes that the parabola through a step's
+/// start, midpoint and end put short of the best so far. 174: the dip after the axial switch
+/// reaches 1.914 N, the parabola 2.001 N against the switch's 2 N, reported 2.000 N; 1455:
+/// the second peak of the starting transient reaches 302.4 N, the parabola 296.3 N against
+/// the first peak's 298.7 N, reported 298.7 N — before the search ran wherever the parabola
+/// comes within the spread of the step's three values of the best.
+const ROBUSTNESS_EDGE_CASES: [(u32, [f64; 6]); 2] = [
+    (
+        174,
+        [
+            0.000127,
+            4.219611042283941,
+            -0.27672910669352857,
+            0.10933626571204513,
+            79281686997.27394,
+            20064114725.682884,
+        ],
+    ),
+    (
+        1455,
+        [
+            0.0002,
+            1.3247447245870718,
+            -0.07546325565781442,
+            0.23092156823258847,
+            26273986411.979424,
+            75217362872.79054,
+        ],
+    ),
+];
+
+#[test]
 fn extremes_and_latches_between_probes_match_a_tight_reference() {
     // Reference: dop853 at rtol 1e-11, whose steps are short enough for every probe.
     // Tolerances: 1e-4 relative, the accuracy the default is chosen for (docs/model.md §7).
-    for (id, point) in NIGHTLY_EDGE_CASES {
+    for (id, point) in NIGHTLY_EDGE_CASES.into_iter().chain(ROBUSTNESS_EDGE_CASES) {
         let p = robustness_point(point);
         let with = |method, rtol: f64| {
             let mut q = p.clone();

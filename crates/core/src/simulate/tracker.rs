@@ -54,6 +54,12 @@ impl Budget {
 /// Relative width to which the tension-dip search narrows its interval.
 const DIP_SEARCH_WIDTH: f64 = 1e-3;
 
+/// How far before a span's start, as a fraction of the span before it, the search for a turn
+/// right after the start looks (on the extrapolated dense output): the parabola through the
+/// earlier span's start, midpoint and end may have shown it still rising or falling where it
+/// had already turned.
+const BACK_FRACTION: f64 = 0.25;
+
 /// Points a golden-section search to [`DIP_SEARCH_WIDTH`] evaluates: two, then one per
 /// narrowing by 1/φ (15 narrowings reach 1e-3).
 const DIP_SEARCH_POINTS: usize = 17;
@@ -102,9 +108,10 @@ pub(super) struct Tracker<'m> {
     out_mid: Outputs,
     /// Outputs and physical state at the step end.
     out_end: Outputs,
-    /// For each [`TensionExtreme`]: end of the last span its search saw [s], and the slope of
-    /// its objective there [N/s] (of the parabola through the span's three values).
-    last_span: [Option<(f64, f64)>; 2],
+    /// For each [`TensionExtreme`]: end of the last span its search saw [s], the slope of
+    /// its objective there [N/s] (of the parabola through the span's three values) and the
+    /// span's width [s].
+    last_span: [Option<(f64, f64, f64)>; 2],
     /// The points of the last span's tension-dip search (time, outputs), tracked as extremes
     /// after the span's first event is known (capacity for the longest search: no
     /// allocation).
@@ -200,26 +207,38 @@ impl<'m> Tracker<'m> {
         self.dip_points.clear();
         let lowest = self.search_turn(sys, stepper, a, b, TensionExtreme::LowestControl);
         let highest = self.search_turn(sys, stepper, a, b, TensionExtreme::HighestStation);
-        lowest.or(highest)
+        let inside = |t: &f64| *t > a && *t < b;
+        lowest.filter(inside).or(highest.filter(inside))
     }
 
     /// One extreme `which` inside the span `[a, b]`, to 10⁻³ of the span, so that a turn
     /// between the sample points is not missed. Written for the lowest value (`f` below is
-    /// the tension, negated for the highest). Two triggers, both rare (a local extreme that
-    /// is also the most extreme so far), so the search costs few evaluations:
+    /// the tension, negated for the highest). Each trigger needs a quadratic estimate of the
+    /// turn that comes within the *spread* of the span's three values (largest minus
+    /// smallest) of the lowest point so far: a quadratic through three points misses a narrow
+    /// or skewed turn by about that much (robustness case 174: a dip to 1.914 N after the axial
+    /// switch whose parabola said 2.001 N, against the switch's 2 N; case 1455: a 302.4 N peak
+    /// whose parabola said 296.3 N, against an earlier 298.7 N). Both stay rare (a local
+    /// extreme near the most extreme so far), so the search costs few evaluations:
     /// - the parabola through `f` at the span's start, midpoint and end has its vertex inside
     ///   the span or within a quarter of it outside (the parabola's vertex is an estimate: a
     ///   load peak 1.7 s before a 13.5 s step's end had its vertex 0.06 s after it), below
-    ///   those three values and below every earlier point (searched on `[a, b]`);
-    /// - `f` is still falling at the span's start and its midpoint is higher, so it turns in
-    ///   `[a, mid]`, though the parabola of this span alone may put its vertex before `a`;
-    ///   searched on `[a, mid]` when the quadratic with the start's value and slope (from the
-    ///   previous span's parabola) through the midpoint has its vertex below every earlier
-    ///   point, or, where the slope is unknown (after a restart or a root), when the start
-    ///   itself is the lowest point so far. A method whose steps the modes do not limit
-    ///   (exprk43) steps over the ringing after the axial switch this way (a 13 s step from
-    ///   2.02 N through a 1.67 N dip 2 s in, to 9.6 N) and over the load peaks while the brake
-    ///   holds (docs/model.md §4).
+    ///   those three values (searched on `[a, b]`);
+    /// - `f` is still falling at the span's start and its midpoint is higher, so it turns
+    ///   near `a` or in `[a, mid]`, though the parabola of this span alone may put its vertex
+    ///   before `a`; searched on `[a − ¼ w, mid]` (w the previous span's width, the part before
+    ///   `a` on the extrapolated dense output: the previous span's parabola may have shown `f`
+    ///   still falling where it had turned) when the estimate is the vertex of the quadratic
+    ///   with the start's value and slope (from the previous span's parabola) through the
+    ///   midpoint, or, where the slope is unknown (after a restart or a root), on `[a, mid]`
+    ///   when the start itself is the lowest point so far. Points before `a` count as extremes
+    ///   but are never handed to the locator (not in its span). A method whose steps the modes
+    ///   do not limit (exprk43) steps over the ringing after the axial switch this way (a 13 s
+    ///   step from 2.02 N through a 1.67 N dip 2 s in, to 9.6 N) and over the load peaks
+    ///   while the brake holds (docs/model.md §4).
+    ///
+    /// A turn is still missed where the step spans a whole swing of the tension, so that the
+    /// three values show none (docs/model.md §4, *Extremes between steps*).
     ///
     /// Returns the time of the lowest point found.
     fn search_turn<St: Stepper<ScaledSystem<'m>> + ?Sized>(
@@ -234,12 +253,16 @@ impl<'m> Tracker<'m> {
         let f = |out: &Outputs| which.objective(self.model, out);
         let (fa, fm, fb) = (f(&self.out_start), f(&self.out_mid), f(&self.out_end));
         let best = which.objective_of_extremes(&self.ext);
-        let slope_at_start = match self.last_span[k] {
-            Some((t_end, slope)) if t_end == a => Some(slope),
-            _ => None,
+        let (slope_at_start, back) = match self.last_span[k] {
+            Some((t_end, slope, width)) if t_end == a => (Some(slope), BACK_FRACTION * width),
+            _ => (None, 0.0),
         };
-        self.last_span[k] = Some((b, (fa - 4.0 * fm + 3.0 * fb) / (b - a)));
+        self.last_span[k] = Some((b, (fa - 4.0 * fm + 3.0 * fb) / (b - a), b - a));
         let mid = 0.5 * (a + b);
+        // A quadratic's extreme through three points misses a narrow or skewed turn by up to
+        // about their spread, so it need only come within that of the best so far.
+        let spread = fa.max(fm).max(fb) - fa.min(fm).min(fb);
+        let may_beat = |estimate: f64| estimate - spread < best;
         // Not convex (or not finite): no interior vertex.
         let vertex_inside =
             root::parabola_vertex([a, mid, b], [fa, fm, fb]).is_some_and(|(vertex, lowest)| {
@@ -247,7 +270,7 @@ impl<'m> Tracker<'m> {
                 vertex > a - margin
                     && vertex < b + margin
                     && lowest < fa.min(fm).min(fb)
-                    && lowest < best
+                    && may_beat(lowest)
             });
         if vertex_inside {
             return Some(self.golden_section(
@@ -265,13 +288,15 @@ impl<'m> Tracker<'m> {
                     // f(x) = fa + slope x + c x², through (mid, fm): c > 0.
                     let half = mid - a;
                     let c = (fm - fa - slope * half) / (half * half);
-                    fa - slope * slope / (4.0 * c) < best
+                    may_beat(fa - slope * slope / (4.0 * c))
                 }
                 Some(_) => false,
                 None => fa <= best,
             };
-        turn_after_start
-            .then(|| self.golden_section(sys, stepper, a, mid, DIP_SEARCH_WIDTH * (b - a), which))
+        turn_after_start.then(|| {
+            let width = DIP_SEARCH_WIDTH * (b - a);
+            self.golden_section(sys, stepper, a - back, mid, width, which)
+        })
     }
 
     /// Golden-section search for the lowest objective of `which` on `[lo, hi]` to width
