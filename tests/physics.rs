@@ -850,14 +850,18 @@ fn a_load_peak_just_before_a_step_end_is_found_from_the_next_step() {
     );
 }
 
-/// Two cases of `studies/robustness.toml` (seed 4211; case ids 174, 1455), as in
+/// Four cases of `studies/robustness.toml` (seed 4211; case ids 174, 1455, 1606, 1732), as in
 /// [`NIGHTLY_EDGE_CASES`], read from its dataset: extremes that the parabola through a step's
-/// start, midpoint and end put short of the best so far. 174: the dip after the axial switch
-/// reaches 1.914 N, the parabola 2.001 N against the switch's 2 N, reported 2.000 N; 1455:
-/// the second peak of the starting transient reaches 302.4 N, the parabola 296.3 N against
-/// the first peak's 298.7 N, reported 298.7 N — before the search ran wherever the parabola
-/// comes within the spread of the step's three values of the best.
-const ROBUSTNESS_EDGE_CASES: [(u32, [f64; 6]); 2] = [
+/// start, midpoint and end put short of the best so far, or that a step hid whole. 174: the
+/// dip after the axial switch reaches 1.914 N, the parabola 2.001 N against the switch's
+/// 2 N, reported 2.000 N; 1455: the second peak of the starting transient reaches 302.4 N,
+/// the parabola 296.3 N against the first peak's 298.7 N, reported 298.7 N — before the
+/// search ran wherever the parabola comes within the spread of the step's three values of
+/// the best. 1606 and 1732 (E = 1.16 and 1.38×10¹¹ Pa): a starting-transient peak of
+/// 263.26 N and 251.76 N inside a step longer than half the fastest mode's period, its three
+/// values well below, reported 261.29 N and 250.09 N before such spans were scanned where
+/// their modal tensions ring.
+const ROBUSTNESS_EDGE_CASES: [(u32, [f64; 6]); 4] = [
     (
         174,
         [
@@ -878,6 +882,28 @@ const ROBUSTNESS_EDGE_CASES: [(u32, [f64; 6]); 2] = [
             0.23092156823258847,
             26273986411.979424,
             75217362872.79054,
+        ],
+    ),
+    (
+        1606,
+        [
+            0.0002,
+            5.1440344788716175,
+            -0.39773781669791786,
+            0.23697461828123778,
+            5862322932.807729,
+            115693745065.94614,
+        ],
+    ),
+    (
+        1732,
+        [
+            0.0002,
+            2.708727383229416,
+            -0.4327685788972303,
+            0.19480813283007592,
+            61377824650.84456,
+            137519687681.92456,
         ],
     ),
 ];

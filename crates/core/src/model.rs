@@ -1271,6 +1271,22 @@ impl Model {
         (lc, drum_force)
     }
 
+    /// The modal strain forces (EA q + F q̇)·∂φ/∂x at the drum exit and at the satellite [N]
+    /// at physical state `y`: what [`Outputs`] holds as `tension_exit_modal_n` and
+    /// `tension_sat_modal_n`, from the state alone (no evaluation; the same table-driven
+    /// cosines). Cheap enough to watch the modes ring between the solver's probe points.
+    pub fn modal_station_tensions(&self, y: &[f64]) -> (f64, f64) {
+        let sl = self.layout();
+        let xe = self.params.tether.length_m - y[sl.length()];
+        let (mut exit, mut sat) = (0.0, 0.0);
+        for i in 0..self.nu {
+            let strain = self.ea * y[sl.modal(i)] + self.fa * y[sl.modal_rate(i)];
+            exit += strain * self.ga[i] * self.trig.sin_cos(self.ga[i] * xe).1;
+            sat += strain * self.ga[i] * self.cos1a[i];
+        }
+        (exit, sat)
+    }
+
     /// The tension used for slack and the axial switch, per `events.tension_station` and
     /// `events.tension_model`.
     pub fn control_tension(&self, out: &Outputs) -> f64 {
@@ -1658,6 +1674,37 @@ mod tests {
         assert_eq!(SidePiece::Positive.force_and_rate(6.0, lim), (6.0, 6.0));
         assert_eq!(SidePiece::Negative.force_and_rate(0.5, lim), (0.5, -0.5));
         assert_eq!(SidePiece::Low.force_and_rate(-4.0, lim), (-lim, lim));
+    }
+
+    #[test]
+    fn modal_station_tensions_from_the_state_are_the_evaluated_ones() {
+        // Partly retrieved, with the modes deflected and moving (damping on, so the q̇ term
+        // counts): the state-only formula must give the evaluation's modal tensions.
+        let mut p = Params::paper_thrust();
+        p.tether.modes = 3;
+        p.tether.damping_pa_s = 4e10;
+        let model = Model::new(&p);
+        let sl = model.layout();
+        let mut y = model.initial_state();
+        y[sl.length()] = 0.37 * p.tether.length_m;
+        for (i, (q, qd)) in [(80.0, -2.0), (-15.0, 3.0), (4.0, 1.0)].iter().enumerate() {
+            y[sl.modal(i)] = *q;
+            y[sl.modal_rate(i)] = *qd;
+        }
+        let mut dy = vec![0.0; model.dim()];
+        let mut out = Outputs::default();
+        model.evaluate(0.0, &y, &Latches::default(), &mut dy, &mut out, None);
+        let (exit, sat) = model.modal_station_tensions(&y);
+        for (got, want) in [
+            (exit, out.tension_exit_modal_n),
+            (sat, out.tension_sat_modal_n),
+        ] {
+            assert!((got - want).abs() <= 1e-12 * want.abs(), "{got} vs {want}");
+        }
+        assert!(
+            exit.abs() > 10.0 && sat.abs() > 10.0,
+            "{exit} {sat}: not a test"
+        );
     }
 
     #[test]

@@ -9,6 +9,7 @@ use super::trajectory::{RowKind, Trajectory};
 use super::{RunOptions, ScaledSystem, WALL_CHECK_STEPS};
 use crate::model::{Model, Outputs};
 use crate::ode::{root, Direction, EventHandler, Probe, StepSpan, Stepper};
+use crate::params::TensionStation;
 use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -64,6 +65,26 @@ const BACK_FRACTION: f64 = 0.25;
 /// narrowing by 1/φ (15 narrowings reach 1e-3).
 const DIP_SEARCH_POINTS: usize = 17;
 
+/// Points per period of the fastest mode at which a span that may hide a whole swing is
+/// scanned ([`Tracker::scan`]): the best scanned point is then within a twelfth of a period
+/// of the turn, and a sinusoid is unimodal on the sixth of a period either side of it.
+const SCAN_POINTS_PER_PERIOD: f64 = 6.0;
+
+/// How many times a span's ringing ([`Tracker::ringing`]) a swing it hides may reach past its
+/// lowest value: a residual at the quarter points is a sample of the swing, not its
+/// amplitude.
+const RINGING_REACH: f64 = 2.0;
+
+/// Relative size [-] (of the span's lowest value, at least 1 N) below which a swing the span
+/// may hide is ignored: the accuracy the default method is chosen for (docs/model.md §7), or
+/// the solver's `rtol` where that is looser (the solution's own error rings the modes at
+/// about that size, and a loosely solved run cannot report its extremes better).
+const RINGING_FLOOR: f64 = 1e-4;
+
+/// Most points one scan evaluates (a span of 8 periods of the fastest mode; longer spans are
+/// scanned more coarsely).
+const SCAN_POINTS_MAX: usize = 48;
+
 /// The tension extremes the dip search locates between probe points.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum TensionExtreme {
@@ -87,6 +108,19 @@ impl TensionExtreme {
         match self {
             Self::LowestControl => ext.min_tension_n,
             Self::HighestStation => -ext.max_tension_n,
+        }
+    }
+
+    /// The objective in the modal tensions `(exit, sat)` [N] of a state
+    /// ([`Model::modal_station_tensions`], no evaluation): it follows the modes' ringing,
+    /// which is what a long span can hide.
+    fn modal_objective(self, model: &Model, (exit, sat): (f64, f64)) -> f64 {
+        match self {
+            Self::LowestControl => match model.params.events.tension_station {
+                TensionStation::Exit => exit,
+                TensionStation::Satellite => sat,
+            },
+            Self::HighestStation => -exit.max(sat),
         }
     }
 }
@@ -116,7 +150,12 @@ pub(super) struct Tracker<'m> {
     /// after the span's first event is known (capacity for the longest search: no
     /// allocation).
     dip_points: Vec<(f64, Outputs)>,
+    /// Period of the fastest mode [s] ([`Model::fastest_mode_period_s`]): a longer span than
+    /// half of it may step over a whole swing of the tensions.
+    mode_period_s: f64,
     yp_end: Vec<f64>,
+    /// Physical state scratch for the modal tensions at a span's quarter points.
+    yp_tmp: Vec<f64>,
     /// Internal state scratch for interpolation.
     y_tmp: Vec<f64>,
     dt_sample: f64,
@@ -140,8 +179,10 @@ impl<'m> Tracker<'m> {
             out_mid: Outputs::default(),
             out_end: Outputs::default(),
             last_span: [None; 2],
-            dip_points: Vec::with_capacity(2 * DIP_SEARCH_POINTS),
+            dip_points: Vec::with_capacity(2 * (SCAN_POINTS_MAX + DIP_SEARCH_POINTS)),
+            mode_period_s: model.fastest_mode_period_s(),
             yp_end: vec![0.0; n],
+            yp_tmp: vec![0.0; n],
             y_tmp: vec![0.0; n],
             dt_sample,
             next_sample: dt_sample,
@@ -205,8 +246,9 @@ impl<'m> Tracker<'m> {
         b: f64,
     ) -> Option<f64> {
         self.dip_points.clear();
-        let lowest = self.search_turn(sys, stepper, a, b, TensionExtreme::LowestControl);
-        let highest = self.search_turn(sys, stepper, a, b, TensionExtreme::HighestStation);
+        let ringing = self.ringing(sys, stepper, a, b);
+        let lowest = self.search_turn(sys, stepper, a, b, TensionExtreme::LowestControl, ringing);
+        let highest = self.search_turn(sys, stepper, a, b, TensionExtreme::HighestStation, ringing);
         let inside = |t: &f64| *t > a && *t < b;
         lowest.filter(inside).or(highest.filter(inside))
     }
@@ -237,8 +279,12 @@ impl<'m> Tracker<'m> {
     ///   step from 2.02 N through a 1.67 N dip 2 s in, to 9.6 N) and over the load peaks
     ///   while the brake holds (docs/model.md §4).
     ///
-    /// A turn is still missed where the step spans a whole swing of the tension, so that the
-    /// three values show none (docs/model.md §4, *Extremes between steps*).
+    /// Before both, a span longer than half the fastest mode's period, which may step over a
+    /// whole swing of the tension so that its three values show none (robustness case 1606:
+    /// a 22 s step across a swing of its 20.4 s fastest mode to 263.3 N, its three values
+    /// 255.9, 255.0 and 254.7 N), is scanned ([`Self::scan`]) when the swing the modes'
+    /// `ringing` suggests exceeds [`RINGING_FLOOR`] (or `rtol`) and could reach past the best
+    /// so far.
     ///
     /// Returns the time of the lowest point found.
     fn search_turn<St: Stepper<ScaledSystem<'m>> + ?Sized>(
@@ -248,11 +294,20 @@ impl<'m> Tracker<'m> {
         a: f64,
         b: f64,
         which: TensionExtreme,
+        ringing: Option<[f64; 2]>,
     ) -> Option<f64> {
         let k = which as usize;
         let f = |out: &Outputs| which.objective(self.model, out);
         let (fa, fm, fb) = (f(&self.out_start), f(&self.out_mid), f(&self.out_end));
         let best = which.objective_of_extremes(&self.ext);
+        let lowest = fa.min(fm).min(fb);
+        let hidden_reach = ringing.map_or(0.0, |r| RINGING_REACH * r[k]);
+        let floor = RINGING_FLOOR.max(self.model.params.solver.rtol) * lowest.abs().max(1.0);
+        if hidden_reach > floor && lowest - hidden_reach < best {
+            // The quadratics below mean nothing across a whole swing: no slope to carry on.
+            self.last_span[k] = None;
+            return Some(self.scan(sys, stepper, a, b, which));
+        }
         let (slope_at_start, back) = match self.last_span[k] {
             Some((t_end, slope, width)) if t_end == a => (Some(slope), BACK_FRACTION * width),
             _ => (None, 0.0),
@@ -297,6 +352,83 @@ impl<'m> Tracker<'m> {
             let width = DIP_SEARCH_WIDTH * (b - a);
             self.golden_section(sys, stepper, a - back, mid, width, which)
         })
+    }
+
+    /// For a span `[a, b]` longer than half the fastest mode's period: for each
+    /// [`TensionExtreme`], how far its objective in the modal tensions (state only, from the
+    /// dense output: no evaluation) strays at the span's quarter points from the parabola
+    /// through its start, midpoint and end [N]. A trend, however steep, leaves no residual; a
+    /// swing the three points cannot see does. `None` for a shorter span, whose three values
+    /// resolve a swing.
+    fn ringing<St: Stepper<ScaledSystem<'m>> + ?Sized>(
+        &mut self,
+        sys: &ScaledSystem,
+        stepper: &St,
+        a: f64,
+        b: f64,
+    ) -> Option<[f64; 2]> {
+        if b - a <= 0.5 * self.mode_period_s {
+            return None;
+        }
+        // At the start, midpoint and end the outputs hold the modal tensions already.
+        let modal = |out: &Outputs| (out.tension_exit_modal_n, out.tension_sat_modal_n);
+        let (start, mid, end) = (
+            modal(&self.out_start),
+            modal(&self.out_mid),
+            modal(&self.out_end),
+        );
+        let mut at = |frac: f64| {
+            stepper.interpolate(a + frac * (b - a), &mut self.y_tmp);
+            sys.to_physical(&self.y_tmp, &mut self.yp_tmp);
+            self.model.modal_station_tensions(&self.yp_tmp)
+        };
+        let tensions = [start, at(0.25), mid, at(0.75), end];
+        let which = [
+            TensionExtreme::LowestControl,
+            TensionExtreme::HighestStation,
+        ];
+        let v = which.map(|w| tensions.map(|t| w.modal_objective(self.model, t)));
+        let residual = |[v0, v1, v2, v3, v4]: [f64; 5]| {
+            // The parabola through (0, v0), (1/2, v2), (1, v4) at 1/4 and 3/4.
+            let quarter = (3.0 * v0 + 6.0 * v2 - v4) / 8.0;
+            let three_quarters = (-v0 + 6.0 * v2 + 3.0 * v4) / 8.0;
+            (v1 - quarter).abs().max((v3 - three_quarters).abs())
+        };
+        let r = v.map(residual);
+        // Not finite (a blown-up state): no estimate, the locator stops the run anyway.
+        r.iter().all(|x| x.is_finite()).then_some(r)
+    }
+
+    /// The lowest objective of `which` on `[a, b]`, where the span may hide a whole swing:
+    /// the dense output at [`SCAN_POINTS_PER_PERIOD`] points per period of the fastest mode
+    /// (at most [`SCAN_POINTS_MAX`]), then a golden-section search about the lowest of those
+    /// and the span's ends. Every point goes to `dip_points`. Returns its time.
+    fn scan<St: Stepper<ScaledSystem<'m>> + ?Sized>(
+        &mut self,
+        sys: &mut ScaledSystem,
+        stepper: &St,
+        a: f64,
+        b: f64,
+        which: TensionExtreme,
+    ) -> f64 {
+        let f = |out: &Outputs| which.objective(self.model, out);
+        let per_period = (b - a) / self.mode_period_s * SCAN_POINTS_PER_PERIOD;
+        let n = (per_period.ceil() as usize).clamp(2, SCAN_POINTS_MAX);
+        let dt = (b - a) / n as f64;
+        let (mut t_best, mut f_best) = if f(&self.out_start) <= f(&self.out_end) {
+            (a, f(&self.out_start))
+        } else {
+            (b, f(&self.out_end))
+        };
+        for j in 1..n {
+            let t = a + j as f64 * dt;
+            let v = self.objective_at(sys, stepper, t, which);
+            if v < f_best {
+                (t_best, f_best) = (t, v);
+            }
+        }
+        let (lo, hi) = ((t_best - dt).max(a), (t_best + dt).min(b));
+        self.golden_section(sys, stepper, lo, hi, DIP_SEARCH_WIDTH * (b - a), which)
     }
 
     /// Golden-section search for the lowest objective of `which` on `[lo, hi]` to width
