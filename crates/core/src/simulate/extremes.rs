@@ -8,7 +8,8 @@
 //! step), and where a new lowest control tension or highest station tension is plausible inside
 //! the step (from the parabola through its start, midpoint and end tensions, or a tension still
 //! falling, or rising, at its start), it is located by golden-section search on the dense
-//! output (`tracker.rs`, `search_tension_dip`). tests/paper.rs compares the paper cases'
+//! output, and a step longer than half the fastest mode's period whose modal tensions ring is
+//! scanned first (`tracker.rs`, `search_tension_dip`). tests/paper.rs compares the paper cases'
 //! extremes with trajectories sampled every 0.25 s; tests/physics.rs dispersed cases with a
 //! tight reference.
 

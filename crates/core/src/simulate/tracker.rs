@@ -95,6 +95,8 @@ enum TensionExtreme {
 }
 
 impl TensionExtreme {
+    const BOTH: [Self; 2] = [Self::LowestControl, Self::HighestStation];
+
     /// What the search minimises [N]: the tension, negated for the highest.
     fn objective(self, model: &Model, out: &Outputs) -> f64 {
         match self {
@@ -316,16 +318,16 @@ impl<'m> Tracker<'m> {
         let mid = 0.5 * (a + b);
         // A quadratic's extreme through three points misses a narrow or skewed turn by up to
         // about their spread, so it need only come within that of the best so far.
-        let spread = fa.max(fm).max(fb) - fa.min(fm).min(fb);
+        let spread = fa.max(fm).max(fb) - lowest;
         let may_beat = |estimate: f64| estimate - spread < best;
         // Not convex (or not finite): no interior vertex.
         let vertex_inside =
-            root::parabola_vertex([a, mid, b], [fa, fm, fb]).is_some_and(|(vertex, lowest)| {
+            root::parabola_vertex([a, mid, b], [fa, fm, fb]).is_some_and(|(vertex, at_vertex)| {
                 let margin = 0.25 * (b - a);
                 vertex > a - margin
                     && vertex < b + margin
-                    && lowest < fa.min(fm).min(fb)
-                    && may_beat(lowest)
+                    && at_vertex < lowest
+                    && may_beat(at_vertex)
             });
         if vertex_inside {
             return Some(self.golden_section(
@@ -383,11 +385,7 @@ impl<'m> Tracker<'m> {
             self.model.modal_station_tensions(&self.yp_tmp)
         };
         let tensions = [start, at(0.25), mid, at(0.75), end];
-        let which = [
-            TensionExtreme::LowestControl,
-            TensionExtreme::HighestStation,
-        ];
-        let v = which.map(|w| tensions.map(|t| w.modal_objective(self.model, t)));
+        let v = TensionExtreme::BOTH.map(|w| tensions.map(|t| w.modal_objective(self.model, t)));
         let residual = |[v0, v1, v2, v3, v4]: [f64; 5]| {
             // The parabola through (0, v0), (1/2, v2), (1, v4) at 1/4 and 3/4.
             let quarter = (3.0 * v0 + 6.0 * v2 - v4) / 8.0;
@@ -541,8 +539,9 @@ impl<'m> EventHandler<ScaledSystem<'m>> for Tracker<'m> {
     /// The lowest point of a tension dip inside the span ([`Self::search_tension_dip`]), when
     /// that search ran: the slack (g = tension) and the axial switch (g = tension − 2 N) may
     /// cross and recross there between the locator's probes, which all show a higher
-    /// tension; else the highest point of a load peak, where the breaking load may. The point is the search's last or nearly last evaluation, so the system's
-    /// cache usually holds it and the probe costs no evaluation.
+    /// tension; else the highest point of a load peak, where the breaking load may. The point
+    /// is the search's last or nearly last evaluation, so the system's cache usually holds it
+    /// and the probe costs no evaluation.
     fn interior_probe<St: Stepper<ScaledSystem<'m>> + ?Sized>(
         &mut self,
         sys: &mut ScaledSystem<'m>,
