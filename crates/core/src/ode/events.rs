@@ -563,10 +563,17 @@ impl EventLocator {
                 continue;
             }
             let (g_lo, g_hi) = (rows[w][k], rows[w + 1][k]);
-            let f = |tau: f64| {
+            let dir = handler.directions()[k];
+            let mut f = |tau: f64| {
                 stepper.interpolate(tau, &mut y_tmp);
                 handler.values(sys, Probe::Search, tau, &y_tmp, &mut g_tmp);
                 g_tmp[k]
+            };
+            let (lo, g_lo) = match dir {
+                Direction::FallingOrLeavingZero if g_lo == 0.0 => {
+                    leaving_side(&mut f, lo, hi, t_tol)
+                }
+                _ => (lo, g_lo),
             };
             let root = root::illinois(f, lo, g_lo, hi, g_hi, t_tol);
             if first.is_none_or(|(_, tf)| root < tf) {
@@ -576,6 +583,25 @@ impl EventLocator {
         self.y_tmp = y_tmp;
         self.g_tmp = g_tmp;
         first
+    }
+}
+
+/// Fraction of its bracket after a zero start at which [`leaving_side`] looks.
+const LEAVING_PROBE: f64 = 1e-3;
+
+/// For a [`Direction::FallingOrLeavingZero`] function exactly on its zero at `lo` and at or
+/// below it at `hi`: the bracket's start, or, when the function first leaves its zero to the
+/// positive side (a reel released at the drum stop moves in, then comes back out to the
+/// tether's end), a point just after it (at [`LEAVING_PROBE`] of the bracket, at least
+/// `t_tol`) with its positive value, so that the root is where it crosses back rather than
+/// the start again (which would restart the run at the same instant, and again).
+fn leaving_side(f: &mut impl FnMut(f64) -> f64, lo: f64, hi: f64, t_tol: f64) -> (f64, f64) {
+    let near = lo + (LEAVING_PROBE * (hi - lo)).max(t_tol).min(0.5 * (hi - lo));
+    let g_near = f(near);
+    if g_near > 0.0 {
+        (near, g_near)
+    } else {
+        (lo, 0.0)
     }
 }
 
@@ -752,7 +778,7 @@ where
 #[cfg(test)]
 mod tests {
     use super::super::test_problems::{FreeFall, HarmonicOscillator};
-    use super::super::{Dop853, Dopri5, StepperOptions};
+    use super::super::{Dop853, Dopri5, ExpRk43, StepperOptions};
     use super::*;
     use std::f64::consts::PI;
 
@@ -795,6 +821,39 @@ mod tests {
                 panic!("{dir:?}: {r:?}")
             };
             assert!((t - expected).abs() < 1e-8, "{dir:?}: {t}");
+        }
+    }
+
+    #[test]
+    fn a_function_that_leaves_its_zero_upwards_first_is_found_where_it_falls_back() {
+        // exprk43 integrates the oscillator exactly, so one step may span 8 s. g = sin t starts
+        // on its zero, rises, and falls through zero at t = π; the step's first bracket
+        // [0, 4] (probes at 0, 4, 8: sin 4 < 0) shows only 0 → negative. The event is at π,
+        // not at the start (a reel released at the drum stop moves in before it comes back
+        // out: reporting the start restarted the run at the same instant, again and again).
+        // g = −sin t, which leaves its zero downwards at once, is still reported at the start
+        // (with a 2 s step, whose midpoint sees it below zero).
+        for (sign, h, expected) in [(1.0, 8.0, PI), (-1.0, 2.0, 0.0)] {
+            let mut sys = HarmonicOscillator::new(1.0);
+            let mut opts = StepperOptions::with_tol(1e-10, 1e-10);
+            opts.h_init = Some(h);
+            let mut st = ExpRk43::new(2, opts);
+            let y0 = sys.y0();
+            st.reset(&mut sys, 0.0, &y0);
+            let mut loc = EventLocator::new(2, 1);
+            let ev =
+                |_: &mut HarmonicOscillator, _: f64, y: &[f64], g: &mut [f64]| g[0] = -sign * y[1];
+            let dir = [Direction::FallingOrLeavingZero];
+            let r = solve_until(&mut st, &mut sys, 20.0, &dir, 1e-12, ev, &mut loc).unwrap();
+            let StopReason::RootFound { index: 0, t } = r else {
+                panic!("sign {sign}: {r:?}")
+            };
+            assert!((t - expected).abs() < 1e-8, "sign {sign}: {t}");
+            let step = Stepper::<HarmonicOscillator>::t(&st);
+            assert_eq!(
+                step, h,
+                "sign {sign}: the first step was not the one asked for"
+            );
         }
     }
 

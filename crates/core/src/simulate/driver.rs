@@ -21,6 +21,12 @@ type Terminal = Option<(Outcome, f64)>;
 /// sits exactly on a kink at a restart ([`Driver::demand_trend`]).
 const TREND_PROBE_S: f64 = 1e-6;
 
+/// Most events the driver acts on at one instant before it ends the run as failed: each
+/// switch there (a latch, a kink, a drum stop, a release) is acted on once, so more than a
+/// few in a row at the same time means two of them undo each other (a loop that would
+/// otherwise run until the step budget is used up).
+const MAX_EVENTS_AT_ONE_INSTANT: u32 = 64;
+
 /// The demands d₁, d₂ of the side thrusters [N] in `out`.
 fn demands(out: &Outputs) -> [f64; 2] {
     [out.thrust_inplane_demand_n, out.thrust_outofplane_demand_n]
@@ -71,6 +77,8 @@ impl<'m> Driver<'m> {
     pub(super) fn run(mut self) -> (Summary, Option<Trajectory>) {
         let mut terminal = self.start();
         let p = &self.model.params;
+        // Events in a row at one instant, and that instant.
+        let mut repeats = (0u32, f64::NAN);
         while terminal.is_none() {
             let found = self.loc.solve_until(
                 &mut self.stepper,
@@ -81,7 +89,22 @@ impl<'m> Driver<'m> {
             );
             match found {
                 Ok(StopReason::RootFound { index, t }) => {
-                    terminal = self.at_event(Event::from_index(index), t);
+                    let e = Event::from_index(index);
+                    repeats = if t == repeats.1 {
+                        (repeats.0 + 1, t)
+                    } else {
+                        (1, t)
+                    };
+                    if repeats.0 > MAX_EVENTS_AT_ONE_INSTANT {
+                        self.t = t;
+                        let msg = format!(
+                            "{MAX_EVENTS_AT_ONE_INSTANT} events in a row at t = {t} s, the last \
+                             {e:?}: the switches undo one another without time advancing"
+                        );
+                        self.fail(t, msg);
+                        break;
+                    }
+                    terminal = self.at_event(e, t);
                 }
                 Ok(StopReason::TstopReached) => {
                     self.sync_to_stepper();
