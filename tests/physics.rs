@@ -850,7 +850,8 @@ fn a_load_peak_just_before_a_step_end_is_found_from_the_next_step() {
     );
 }
 
-/// Four cases of `studies/robustness.toml` (seed 4211; case ids 174, 1455, 1606, 1732), as in
+/// Six cases of `studies/robustness.toml` (seed 4211; case ids 174, 1455, 1606, 1732, 16,
+/// 1047), as in
 /// [`NIGHTLY_EDGE_CASES`], read from its dataset: extremes that the parabola through a step's
 /// start, midpoint and end put short of the best so far, or that a step hid whole. 174: the
 /// dip after the axial switch reaches 1.914 N, the parabola 2.001 N against the switch's
@@ -860,8 +861,11 @@ fn a_load_peak_just_before_a_step_end_is_found_from_the_next_step() {
 /// the best. 1606 and 1732 (E = 1.16 and 1.38×10¹¹ Pa): a starting-transient peak of
 /// 263.26 N and 251.76 N inside a step longer than half the fastest mode's period, its three
 /// values well below, reported 261.29 N and 250.09 N before such spans were scanned where
-/// their modal tensions ring.
-const ROBUSTNESS_EDGE_CASES: [(u32, [f64; 6]); 4] = [
+/// their modal tensions ring. 16 and 1047: restarts after which the modes ring, whose first
+/// step must be estimated anew (docs/model.md §4, *The first step after a restart*); from
+/// the step proposed before, 16 reported a 0.928 N dip after the axial switch as 1.282 N and
+/// 1047 missed a bounce back to the tether's end after a release (impulse 5.3×10⁻⁴ off).
+const ROBUSTNESS_EDGE_CASES: [(u32, [f64; 6]); 6] = [
     (
         174,
         [
@@ -906,6 +910,28 @@ const ROBUSTNESS_EDGE_CASES: [(u32, [f64; 6]); 4] = [
             137519687681.92456,
         ],
     ),
+    (
+        16,
+        [
+            0.000127,
+            1.136568902374711,
+            -0.2945667070103809,
+            -0.36628979083616287,
+            18789401842.514053,
+            148385249038.69257,
+        ],
+    ),
+    (
+        1047,
+        [
+            0.0002,
+            1.0554922937764788,
+            0.19823563632089647,
+            -0.11068615748081356,
+            5218292278.00481,
+            127084871598.05373,
+        ],
+    ),
 ];
 
 #[test]
@@ -939,8 +965,9 @@ fn extremes_and_latches_between_probes_match_a_tight_reference() {
             ),
         ];
         for (what, got, want) in checks {
+            // (A thruster that fires from t = 0 in both has no relative error.)
             assert!(
-                rel(got, want) < 1e-4,
+                got == want || rel(got, want) < 1e-4,
                 "case {id}: {what} {got} against {want}"
             );
         }

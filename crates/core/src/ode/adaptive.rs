@@ -183,6 +183,15 @@ impl<M> Adaptive<M> {
     where
         M: RkScheme<S>,
     {
+        self.start_with(sys, None);
+    }
+
+    /// [`Self::start`] with the first step `kept` (capped at `h_max`) when given, else
+    /// `h_init` or the automatic estimate.
+    fn start_with<S: OdeSystem + ?Sized>(&mut self, sys: &mut S, kept: Option<f64>)
+    where
+        M: RkScheme<S>,
+    {
         assert_eq!(
             sys.dim(),
             self.n,
@@ -190,7 +199,7 @@ impl<M> Adaptive<M> {
         );
         let finite = self.scheme.start(sys, self.t, &self.y, &mut self.stats);
         self.st.bad_start = !finite || !all_finite(&self.y);
-        self.st.h = match self.opts.h_init {
+        self.st.h = match kept.or(self.opts.h_init) {
             Some(h) => h.min(self.opts.h_max),
             None if self.st.bad_start => 0.0,
             None => self.first_step(sys),
@@ -255,6 +264,16 @@ impl<S: OdeSystem + ?Sized, M: RkScheme<S>> Stepper<S> for Adaptive<M> {
         self.t = t0;
         self.y.copy_from_slice(y0);
         self.start(sys);
+    }
+
+    fn restart(&mut self, sys: &mut S, t0: f64, y0: &[f64]) {
+        assert_eq!(y0.len(), self.n, "state length differs from the stepper's");
+        let proposal = self.st.h;
+        let kept =
+            (self.stats.steps > 0 && proposal.is_finite() && proposal > 0.0).then_some(proposal);
+        self.t = t0;
+        self.y.copy_from_slice(y0);
+        self.start_with(sys, kept);
     }
 
     fn step(&mut self, sys: &mut S, t_stop: f64) -> Result<(), OdeError> {

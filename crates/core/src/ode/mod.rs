@@ -197,6 +197,17 @@ pub trait Stepper<S: OdeSystem + ?Sized> {
     /// # Panics
     /// If `y0.len()` or `sys.dim()` differs from the stepper's dimension.
     fn reset(&mut self, sys: &mut S, t0: f64, y0: &[f64]);
+    /// [`Self::reset`] for a restart inside a run (after a latching switch), whose first step
+    /// is the size the step-size controller proposed last (at most `h_max`) instead of a new
+    /// estimate: the time scale the steps must follow is the same on both sides of a switch,
+    /// and an estimate from the derivative alone starts a method whose steps the stiff modes
+    /// do not limit (exprk43: 0.005–0.04 s against 20–60 s) some seven steps and seven matrix
+    /// functions below it. A step that is too large is rejected and shrunk as any other. With
+    /// no accepted step since construction, or for a method whose order restarts too (Adams),
+    /// the same as `reset`.
+    fn restart(&mut self, sys: &mut S, t0: f64, y0: &[f64]) {
+        self.reset(sys, t0, y0);
+    }
     /// Advance by one ACCEPTED step (retrying rejected ones internally) without passing t_stop.
     /// Returns Err on failure. The step that reaches `t_stop` ends exactly at `t_stop`. If
     /// `t() >= t_stop` already, returns `Ok(())` without stepping.
@@ -293,6 +304,9 @@ macro_rules! any_dispatch {
 impl<S: SplitSystem + ?Sized> Stepper<S> for AnyStepper {
     fn reset(&mut self, sys: &mut S, t0: f64, y0: &[f64]) {
         any_dispatch!(self, s => s.reset(sys, t0, y0))
+    }
+    fn restart(&mut self, sys: &mut S, t0: f64, y0: &[f64]) {
+        any_dispatch!(self, s => s.restart(sys, t0, y0))
     }
     fn step(&mut self, sys: &mut S, t_stop: f64) -> Result<(), OdeError> {
         any_dispatch!(self, s => s.step(sys, t_stop))
@@ -430,6 +444,52 @@ mod tests {
                 longest > 0.2,
                 "{m:?}: the lifted limit still binds ({longest})"
             );
+        }
+    }
+
+    #[test]
+    fn a_restart_takes_the_step_the_run_would_have_taken_next() {
+        // After five steps, a copy of the stepper steps on while the original restarts at
+        // the same point: the one-step methods' first step after the restart must be the
+        // copy's next step (the controller's proposal), and with a largest step set before
+        // the restart, that limit; Adams, whose order restarts at 1, must start as a reset
+        // does.
+        for m in ALL_METHODS {
+            let mut sys = SplitOscillator::new(1.0, 0.5);
+            let mut st = AnyStepper::new(m, 2, StepperOptions::with_tol(1e-6, 1e-9));
+            let y0 = sys.y0();
+            st.reset(&mut sys, 0.0, &y0);
+            for _ in 0..5 {
+                st.step(&mut sys, 100.0).unwrap();
+            }
+            let t = Stepper::<SplitOscillator>::t(&st);
+            let y = Stepper::<SplitOscillator>::y(&st).to_vec();
+            let first_step = |mut s: AnyStepper, sys: &mut SplitOscillator, how: &str| {
+                match how {
+                    "restart" => s.restart(sys, t, &y),
+                    "reset" => s.reset(sys, t, &y),
+                    _ => {}
+                }
+                s.step(sys, 100.0).unwrap();
+                Stepper::<SplitOscillator>::t(&s) - t
+            };
+            let next = first_step(st.clone(), &mut sys, "on");
+            let restarted = first_step(st.clone(), &mut sys, "restart");
+            let reset = first_step(st.clone(), &mut sys, "reset");
+            if m == Method::Adams {
+                assert_eq!(restarted, reset, "{m:?}");
+            } else {
+                assert_eq!(restarted, next, "{m:?}");
+                assert_ne!(reset, next, "{m:?}: the test cannot tell the two apart");
+                let mut capped = st.clone();
+                Stepper::<SplitOscillator>::set_max_step(&mut capped, 0.25 * next);
+                let h = first_step(capped, &mut sys, "restart");
+                // (t + h) − t rounds h by up to an ulp of t.
+                assert!(
+                    (h - 0.25 * next).abs() < 1e-12,
+                    "{m:?}: {h} against {next} / 4"
+                );
+            }
         }
     }
 

@@ -32,6 +32,20 @@ fn demands(out: &Outputs) -> [f64; 2] {
     [out.thrust_inplane_demand_n, out.thrust_outofplane_demand_n]
 }
 
+/// Which (re)start of the integrator [`Driver::restart_stepper`] does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Restart {
+    /// At t = 0: the first step from the automatic estimate.
+    First,
+    /// After a side thruster's latch or kink, which leave the time scale of the solution as
+    /// it was: the first step the controller proposed.
+    AfterSwitch,
+    /// After a drum stop, a release or the axial switch, which jump the forcing of the
+    /// longitudinal modes and ring them: the first step from the automatic estimate, small
+    /// enough for the locator and the tracker to follow the ringing from its start.
+    AfterImpact,
+}
+
 /// The state of one run between events.
 pub(super) struct Driver<'m> {
     model: &'m Model,
@@ -161,22 +175,28 @@ impl<'m> Driver<'m> {
                 return Some((o, 0.0));
             }
         }
-        self.restart_stepper();
+        self.restart_stepper(Restart::First);
         None
     }
 
     /// Restarts the integrator at the current point, its largest step set for the latches
     /// now on ([`Self::max_step_s`]) and its step budget to what is left of the run's
     /// `solver.max_steps` (the stepper counts attempts only since its last reset, and a run
-    /// may restart at every latch).
-    fn restart_stepper(&mut self) {
+    /// may restart at every latch). After a switch its first step is the one its controller
+    /// proposed last ([`Stepper::restart`]).
+    fn restart_stepper(&mut self, kind: Restart) {
         let h_max = self.max_step_s();
         let stats = Stepper::<ScaledSystem>::stats(&self.stepper);
         let used = stats.steps + stats.rejected;
         let left = self.model.params.solver.max_steps.saturating_sub(used);
         Stepper::<ScaledSystem>::set_max_step(&mut self.stepper, h_max);
         Stepper::<ScaledSystem>::set_step_budget(&mut self.stepper, left);
-        self.stepper.reset(&mut self.sys, self.t, &self.yi);
+        match kind {
+            Restart::First | Restart::AfterImpact => {
+                self.stepper.reset(&mut self.sys, self.t, &self.yi)
+            }
+            Restart::AfterSwitch => self.stepper.restart(&mut self.sys, self.t, &self.yi),
+        }
     }
 
     /// `solver.max_step_s`, and while the brake holds at most half a period of the fastest
@@ -329,6 +349,7 @@ impl<'m> Driver<'m> {
     /// Moves to the located event at `tr` and acts on it; restarts the integrator there
     /// unless the run ends.
     fn at_event(&mut self, e: Event, tr: f64) -> Terminal {
+        let rings_before = self.rings_modes_latches();
         Stepper::<ScaledSystem>::interpolate(&self.stepper, tr, &mut self.yi);
         self.t = tr;
         self.refresh();
@@ -369,8 +390,21 @@ impl<'m> Driver<'m> {
         if let Some(end) = self.already_met() {
             return Some(end);
         }
-        self.restart_stepper();
+        // A drum stop, a release or the axial switch jumps the modes' forcing and rings them.
+        let rings = matches!(e, Event::TetherEnd | Event::BrakeRelease)
+            || self.rings_modes_latches() != rings_before;
+        self.restart_stepper(if rings {
+            Restart::AfterImpact
+        } else {
+            Restart::AfterSwitch
+        });
         None
+    }
+
+    /// The latches whose switching jumps the forcing of the longitudinal modes: the axial
+    /// thruster and the drum brake.
+    fn rings_modes_latches(&self) -> (bool, bool) {
+        (self.sys.latches.axial.is_some(), self.sys.latches.brake)
     }
 
     /// Holds each latched side thruster, until the next restart, to the piece of its law
