@@ -5,9 +5,9 @@
 //! while a worker holds a live lease; else `interrupted`), the run history from `runs/`, one file
 //! per invocation that ended (each written by its own process, so concurrent workers never lose
 //! each other's records; a run killed by SIGKILL leaves none — its rows are in the journal).
-//! Any worker may rewrite the manifest; a writer that saw an incomplete dataset checks again
-//! after publishing and rewrites if the dataset became complete meanwhile, so the last manifest
-//! standing is never older than the last part. If it cannot be written (disk full) the old one
+//! Any worker may rewrite the manifest; a writer checks again after publishing and rewrites
+//! while the dataset moved on meanwhile ([`refresh`]), so the last manifest standing is never
+//! older than the last part or the last run record. If it cannot be written (disk full) the old one
 //! is removed rather than left stale; `tether study status` is always the authority. A study
 //! that stopped early (see `stop`) is `complete` with its parts 0 … p and carries the stop
 //! record: m cases of the planned `cases_total`, and the targets' half-widths.
@@ -207,17 +207,26 @@ pub fn write_run(layout: &Layout, r: &RunRecord) -> Result<()> {
     )
 }
 
-/// Writes a fresh snapshot to `manifest.json` (see the module doc); returns it.
+/// Most snapshots one [`refresh`] publishes while the dataset keeps changing under it (other
+/// workers still running publish their own when they end).
+const REFRESH_ROUNDS: usize = 4;
+
+/// Writes a fresh snapshot to `manifest.json` (see the module doc); returns it. After
+/// publishing it looks again and publishes again while the dataset has moved on: a worker
+/// that took its snapshot before another's and published it after would otherwise leave the
+/// older one standing (eight workers ending together: one run record missing from `runs`).
+/// The last writer always makes that check, so the manifest left is the state after the
+/// last run record and the last part.
 pub fn refresh(layout: &Layout) -> Result<Manifest> {
     let res = (|| {
-        let m = snapshot(layout)?;
-        write(layout, &m)?;
-        if m.status != "complete" {
+        let mut m = snapshot(layout)?;
+        for _ in 0..REFRESH_ROUNDS {
+            write(layout, &m)?;
             let again = snapshot(layout)?;
-            if again.status == "complete" {
-                write(layout, &again)?;
-                return Ok(again);
+            if same_state(&again, &m)? {
+                break;
             }
+            m = again;
         }
         Ok(m)
     })();
@@ -225,6 +234,18 @@ pub fn refresh(layout: &Layout) -> Result<Manifest> {
         let _ = std::fs::remove_file(layout.manifest());
     }
     res
+}
+
+/// True when two snapshots differ at most in when they were taken (`written_utc`).
+fn same_state(a: &Manifest, b: &Manifest) -> Result<bool> {
+    let strip = |m: &Manifest| -> Result<serde_json::Value> {
+        let mut v = serde_json::to_value(m)?;
+        if let Some(o) = v.as_object_mut() {
+            o.remove("written_utc");
+        }
+        Ok(v)
+    };
+    Ok(strip(a)? == strip(b)?)
 }
 
 fn write(layout: &Layout, m: &Manifest) -> Result<()> {
