@@ -857,15 +857,27 @@ impl Model {
         out.tension_exit_n = f.kin * ints.i1 + f.grav.axial + f.aero.axial + f.tau - dep_acc;
         out.tension_sat_n =
             m * (f.kin * ints.y_l + f.grav.sat - (acc[0] + wdd_l)) + f.tau + f.aero.sat;
-        let mut te = 0.0;
-        let mut ts = 0.0;
-        for i in 0..N {
-            let strain = self.ea * c.q[i] + self.fa * c.uq[i];
-            te += strain * self.ga[i] * ints.ce[i];
-            ts += strain * self.ga[i] * self.cos1a[i];
+        (out.tension_exit_modal_n, out.tension_sat_modal_n) =
+            self.strain_tensions(N, |i| (c.q[i], c.uq[i]), |i| ints.ce[i]);
+    }
+
+    /// The modal strain forces Σᵢ (EA qᵢ + F q̇ᵢ)·γᵢ·cos(γᵢ x) at the drum exit (`cos_exit(i)`
+    /// = cos(γᵢ x_e)) and at the satellite [N], for `n` modes with `(qᵢ, q̇ᵢ)` = `modes(i)`.
+    #[inline(always)]
+    fn strain_tensions(
+        &self,
+        n: usize,
+        modes: impl Fn(usize) -> (f64, f64),
+        cos_exit: impl Fn(usize) -> f64,
+    ) -> (f64, f64) {
+        let (mut exit, mut sat) = (0.0, 0.0);
+        for i in 0..n {
+            let (q, uq) = modes(i);
+            let strain = self.ea * q + self.fa * uq;
+            exit += strain * self.ga[i] * cos_exit(i);
+            sat += strain * self.ga[i] * self.cos1a[i];
         }
-        out.tension_exit_modal_n = te;
-        out.tension_sat_modal_n = ts;
+        (exit, sat)
     }
 
     /// Solves the mass-matrix system (docs/model.md §3) M [u̇₁; q̈] = rhs with the constant
@@ -1278,13 +1290,11 @@ impl Model {
     pub fn modal_station_tensions(&self, y: &[f64]) -> (f64, f64) {
         let sl = self.layout();
         let xe = self.params.tether.length_m - y[sl.length()];
-        let (mut exit, mut sat) = (0.0, 0.0);
-        for i in 0..self.nu {
-            let strain = self.ea * y[sl.modal(i)] + self.fa * y[sl.modal_rate(i)];
-            exit += strain * self.ga[i] * self.trig.sin_cos(self.ga[i] * xe).1;
-            sat += strain * self.ga[i] * self.cos1a[i];
-        }
-        (exit, sat)
+        self.strain_tensions(
+            self.nu,
+            |i| (y[sl.modal(i)], y[sl.modal_rate(i)]),
+            |i| self.trig.sin_cos(self.ga[i] * xe).1,
+        )
     }
 
     /// The tension used for slack and the axial switch, per `events.tension_station` and

@@ -32,18 +32,16 @@ fn demands(out: &Outputs) -> [f64; 2] {
     [out.thrust_inplane_demand_n, out.thrust_outofplane_demand_n]
 }
 
-/// Which (re)start of the integrator [`Driver::restart_stepper`] does.
+/// How [`Driver::restart_stepper`] chooses the integrator's first step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Restart {
-    /// At t = 0: the first step from the automatic estimate.
-    First,
-    /// After a side thruster's latch or kink, which leave the time scale of the solution as
-    /// it was: the first step the controller proposed.
-    AfterSwitch,
-    /// After a drum stop, a release or the axial switch, which jump the forcing of the
-    /// longitudinal modes and ring them: the first step from the automatic estimate, small
-    /// enough for the locator and the tracker to follow the ringing from its start.
-    AfterImpact,
+    /// From the automatic estimate: at t = 0, and after a drum stop, a release or the axial
+    /// switch, which jump the forcing of the longitudinal modes and ring them (a first step
+    /// small enough for the locator and the tracker to follow the ringing from its start).
+    Estimated,
+    /// The step the controller proposed last: after a side thruster's latch or kink, which
+    /// leave the time scale of the solution as it was.
+    KeepingStep,
 }
 
 /// The state of one run between events.
@@ -175,7 +173,7 @@ impl<'m> Driver<'m> {
                 return Some((o, 0.0));
             }
         }
-        self.restart_stepper(Restart::First);
+        self.restart_stepper(Restart::Estimated);
         None
     }
 
@@ -192,10 +190,8 @@ impl<'m> Driver<'m> {
         Stepper::<ScaledSystem>::set_max_step(&mut self.stepper, h_max);
         Stepper::<ScaledSystem>::set_step_budget(&mut self.stepper, left);
         match kind {
-            Restart::First | Restart::AfterImpact => {
-                self.stepper.reset(&mut self.sys, self.t, &self.yi)
-            }
-            Restart::AfterSwitch => self.stepper.restart(&mut self.sys, self.t, &self.yi),
+            Restart::Estimated => self.stepper.reset(&mut self.sys, self.t, &self.yi),
+            Restart::KeepingStep => self.stepper.restart(&mut self.sys, self.t, &self.yi),
         }
     }
 
@@ -394,9 +390,9 @@ impl<'m> Driver<'m> {
         let rings = matches!(e, Event::TetherEnd | Event::BrakeRelease)
             || self.rings_modes_latches() != rings_before;
         self.restart_stepper(if rings {
-            Restart::AfterImpact
+            Restart::Estimated
         } else {
-            Restart::AfterSwitch
+            Restart::KeepingStep
         });
         None
     }

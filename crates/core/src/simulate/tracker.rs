@@ -413,10 +413,11 @@ impl<'m> Tracker<'m> {
         let per_period = (b - a) / self.mode_period_s * SCAN_POINTS_PER_PERIOD;
         let n = (per_period.ceil() as usize).clamp(2, SCAN_POINTS_MAX);
         let dt = (b - a) / n as f64;
-        let (mut t_best, mut f_best) = if f(&self.out_start) <= f(&self.out_end) {
-            (a, f(&self.out_start))
+        let (f_start, f_end) = (f(&self.out_start), f(&self.out_end));
+        let (mut t_best, mut f_best) = if f_start <= f_end {
+            (a, f_start)
         } else {
-            (b, f(&self.out_end))
+            (b, f_end)
         };
         for j in 1..n {
             let t = a + j as f64 * dt;
